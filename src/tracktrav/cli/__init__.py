@@ -1,0 +1,59 @@
+"""The `tracktrav` command line: parsing and printing only; the work is in the layers below.
+
+Each command group lives in its own module (``cli/terrain.py``, ``cli/robot.py``, ...) and is
+registered here. Every `TracktravError` becomes one line on stderr and exit status 2; ``--debug``
+shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from ..errors import TracktravError
+from . import assess as _assess
+from . import robot as _robot
+from . import terrain as _terrain
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Stable state and traversability costs of articulated tracked robots on 3D terrain.")
+app.add_typer(_terrain.app, name="terrain")
+app.add_typer(_robot.app, name="robot")
+_assess.register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console-script entry point; returns the exit status."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args
+    args = [a for a in args if a != "--debug"]
+    try:
+        app(args=args, prog_name="tracktrav", standalone_mode=False)
+    except TracktravError as exc:
+        if debug:
+            raise
+        print(f"tracktrav: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tracktrav: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # click usage errors and the like
+        import click
+
+        if isinstance(exc, click.exceptions.Exit):
+            return exc.exit_code
+        if isinstance(exc, click.ClickException):
+            if debug:
+                raise
+            print(f"tracktrav: error: {exc.format_message()}", file=sys.stderr)
+            return 2
+        if isinstance(exc, click.exceptions.Abort):
+            print("tracktrav: aborted", file=sys.stderr)
+            return 130
+        raise
+    return 0
+
+
+def run() -> None:
+    sys.exit(main())

@@ -1,0 +1,81 @@
+"""`AssessOptions`: every tunable of the stable-state pipeline, with the paper's values noted."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class AssessOptions:
+    """Options of `tracktrav.assess`.
+
+    Physics (Algorithm 1; the paper's values in section 4, ODE):
+
+    timestep : s. Paper: 0.015. MuJoCo is stable with it for these robots (contact time constants
+        are raised to 2 * timestep by MuJoCo's safety rule), so it is the default.
+    linear_tolerance, angular_tolerance : m/s and rad/s below which the chassis counts as at rest.
+        Paper: 0.0025 and 0.0025.
+    rest_steps : consecutive steps both speeds must stay below the tolerances (the paper's
+        "vanishes"; 1 reproduces its literal test). Default 3, so a robot passing through zero
+        speed while rocking is not taken as at rest.
+    max_steps : step cap; past it the result has converged = False.
+    friction : Coulomb coefficient robot-terrain. Paper: 50 (ODE). MuJoCo's elliptic cones are
+        ill-conditioned at 50 and it buys nothing over 3 (no slip up to 71 degrees), so the default
+        is 3; 50 stays available.
+    drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
+    patch_margin : m of terrain simulated beyond the robot's reach.
+
+    Algorithm 2:
+
+    flipper_tolerance : rad; after the first Delta-alpha step that collides, the contact angle is
+        refined by bisection to this tolerance (None = the paper's plain Delta-alpha steps).
+
+    Costs:
+
+    clearance_spacing : m, spacing of the uniform samples of the robot's underside for G.
+    weights : (o_r, o_p, o_y) of O, or None for the robot's own.
+    """
+
+    timestep: float = 0.015
+    linear_tolerance: float = 0.0025
+    angular_tolerance: float = 0.0025
+    rest_steps: int = 3
+    max_steps: int = 600
+    friction: float = 3.0
+    drop_height: float = 0.005
+    patch_margin: float = 0.15
+    flipper_tolerance: float | None = 0.0005
+    clearance_spacing: float = 0.02
+    weights: tuple[float, float, float] | None = None
+
+    def __post_init__(self):
+        for name in ("timestep", "linear_tolerance", "angular_tolerance", "friction", "patch_margin",
+                     "clearance_spacing"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not value > 0:
+                raise InputError(f"option {name} must be a number > 0, got {value!r}")
+        for name in ("rest_steps", "max_steps"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise InputError(f"option {name} must be an integer >= 1, got {value!r}")
+        if self.drop_height < 0:
+            raise InputError(f"option drop_height must be >= 0, got {self.drop_height!r}")
+        if self.weights is not None and (len(self.weights) != 3 or min(self.weights) < 0 or sum(self.weights) <= 0):
+            raise InputError(f"option weights must be three numbers >= 0 with a positive sum, got {self.weights!r}")
+
+    @classmethod
+    def paper(cls, **overrides) -> "AssessOptions":
+        """The paper's literal settings (friction 50, rest_steps 1, plain Delta-alpha steps)."""
+        return replace(cls(friction=50.0, rest_steps=1, flipper_tolerance=None), **overrides)
+
+    @classmethod
+    def from_mapping(cls, values: dict | None) -> "AssessOptions":
+        """Build from a dict, rejecting unknown keys by name."""
+        values = dict(values or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise InputError(f"unknown option(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        return cls(**values)

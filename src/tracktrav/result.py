@@ -1,0 +1,179 @@
+"""Result types of the pipeline: `Assessment` (one state) and `BatchAssessment` (many)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def _deg(a) -> float:
+    return float(np.degrees(a))
+
+
+def _list3(points) -> list[list[float]]:
+    return [[float(v) for v in p] for p in np.asarray(points, dtype=float).reshape(-1, 3)]
+
+
+@dataclass
+class Assessment:
+    """The stable state of the robot at one prescribed (x, y, yaw) and its costs.
+
+    Attributes
+    ----------
+    method : ``"physics"`` or ``"quasistatic"``.
+    x, y, z, roll, pitch, yaw : final pose of the base frame in the world, metres and radians.
+    x_path, y_path, yaw_path : the prescribed state s_path.
+    dx, dy, dyaw : drift of the final pose from s_path, metres and radians.
+    bogie_angles : ndarray (n_bogies,), radians.
+    flipper_names : names in robot order; flipper_angles : ndarray (n,), radians;
+    flipper_in_contact, flipper_at_limit : ndarray (n,), bool.
+    contacts : ndarray (K, 3), world, metres: robot-terrain contact points after articulation.
+    support_polygon : ndarray (M, 3): contact points on the support polygon, ordered
+        counter-clockwise seen from above. tipover_angles : ndarray (M,), radians, one per axis
+        (support_polygon[i] -> support_polygon[i+1]).
+    com : ndarray (3,), world, metres.
+    G, O, A : the costs (eq. 1-3).
+    converged : Algorithm 1 reached rest before its step cap; steps : steps taken.
+    drift_modelled : whether the method models drift (quasistatic: False, drift is 0 by construction).
+    timings : milliseconds of each stage (stabilize, articulate, G, O, A, total).
+    speed_history : ndarray (steps, 2) of the chassis's linear (m/s) and angular (rad/s) speed.
+    """
+
+    method: str
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+    x_path: float
+    y_path: float
+    yaw_path: float
+    dx: float
+    dy: float
+    dyaw: float
+    bogie_angles: np.ndarray
+    flipper_names: tuple[str, ...]
+    flipper_angles: np.ndarray
+    flipper_in_contact: np.ndarray
+    flipper_at_limit: np.ndarray
+    contacts: np.ndarray
+    support_polygon: np.ndarray
+    tipover_angles: np.ndarray
+    com: np.ndarray
+    G: float
+    O: float
+    A: float
+    converged: bool
+    steps: int
+    drift_modelled: bool
+    timings: dict[str, float] = field(default_factory=dict)
+    speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    def to_dict(self) -> dict:
+        """The public JSON contract of `tracktrav assess --json` (add keys, never rename)."""
+        return {
+            "method": self.method,
+            "converged": bool(self.converged),
+            "steps": int(self.steps),
+            "drift_modelled": bool(self.drift_modelled),
+            "pose": {"x": float(self.x), "y": float(self.y), "z": float(self.z), "roll_deg": _deg(self.roll),
+                     "pitch_deg": _deg(self.pitch), "yaw_deg": _deg(self.yaw)},
+            "path": {"x": float(self.x_path), "y": float(self.y_path), "yaw_deg": _deg(self.yaw_path)},
+            "drift": {"dx": float(self.dx), "dy": float(self.dy), "dyaw_deg": _deg(self.dyaw)},
+            "bogies_deg": [_deg(a) for a in self.bogie_angles],
+            "flippers": [{"name": n, "angle_deg": _deg(a), "in_contact": bool(c), "at_limit": bool(lim)}
+                         for n, a, c, lim in zip(self.flipper_names, self.flipper_angles,
+                                                 self.flipper_in_contact, self.flipper_at_limit)],
+            "com": [float(v) for v in self.com],
+            "contacts": _list3(self.contacts),
+            "support_polygon": _list3(self.support_polygon),
+            "tipover_angles_deg": [_deg(a) for a in self.tipover_angles],
+            "costs": {"G": float(self.G), "O": float(self.O), "A": float(self.A)},
+            "timings_ms": {k: float(v) for k, v in self.timings.items()},
+        }
+
+
+BATCH_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw", "G", "O", "A")
+
+
+@dataclass
+class BatchAssessment:
+    """Many assessments as arrays of length N (NaN where ``valid`` is False).
+
+    Attributes
+    ----------
+    method : the stabiliser used.
+    states : ndarray (N, 3), the prescribed (x, y, yaw).
+    x, y, z, roll, pitch, yaw, dx, dy, dyaw, G, O, A : ndarray (N,).
+    flipper_names : tuple of n names; flipper_angles : ndarray (N, n), radians;
+    flipper_in_contact, flipper_at_limit : ndarray (N, n), bool.
+    bogie_angles : ndarray (N, n_bogies), radians. com : ndarray (N, 3).
+    converged : ndarray (N,), bool. steps : ndarray (N,), int.
+    valid : ndarray (N,), bool. reason : list of N strings ("" when valid).
+    contacts : list of N arrays (K_i, 3).
+    drift_modelled : bool.
+    timings : dict stage -> ndarray (N,), milliseconds (physics), or totals for the batch.
+    """
+
+    method: str
+    states: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    dyaw: np.ndarray
+    G: np.ndarray
+    O: np.ndarray
+    A: np.ndarray
+    flipper_names: tuple[str, ...]
+    flipper_angles: np.ndarray
+    flipper_in_contact: np.ndarray
+    flipper_at_limit: np.ndarray
+    bogie_angles: np.ndarray
+    com: np.ndarray
+    converged: np.ndarray
+    steps: np.ndarray
+    valid: np.ndarray
+    reason: list[str]
+    contacts: list[np.ndarray]
+    drift_modelled: bool
+    timings: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @classmethod
+    def empty(cls, method: str, states: np.ndarray, flipper_names, n_bogies: int, drift_modelled: bool):
+        """A batch of N invalid rows (NaN) to be filled in."""
+        n, k = len(states), len(flipper_names)
+        nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
+        return cls(method=method, states=np.asarray(states, dtype=float),
+                   **{name: nan(n) for name in BATCH_FIELDS},
+                   flipper_names=tuple(flipper_names), flipper_angles=nan(n, k),
+                   flipper_in_contact=np.zeros((n, k), bool), flipper_at_limit=np.zeros((n, k), bool),
+                   bogie_angles=nan(n, n_bogies), com=nan(n, 3), converged=np.zeros(n, bool),
+                   steps=np.zeros(n, np.int64), valid=np.zeros(n, bool), reason=["not computed"] * n,
+                   contacts=[np.zeros((0, 3)) for _ in range(n)], drift_modelled=drift_modelled)
+
+    def set_row(self, i: int, a: Assessment) -> None:
+        """Store one `Assessment` as row ``i``."""
+        for name in BATCH_FIELDS:
+            getattr(self, name)[i] = getattr(a, name)
+        self.flipper_angles[i] = a.flipper_angles
+        self.flipper_in_contact[i] = a.flipper_in_contact
+        self.flipper_at_limit[i] = a.flipper_at_limit
+        self.bogie_angles[i] = a.bogie_angles
+        self.com[i] = a.com
+        self.converged[i] = a.converged
+        self.steps[i] = a.steps
+        self.valid[i] = True
+        self.reason[i] = ""
+        self.contacts[i] = a.contacts
+        for stage, ms in a.timings.items():
+            self.timings.setdefault(stage, np.full(len(self), np.nan))[i] = ms

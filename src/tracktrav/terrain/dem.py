@@ -1,0 +1,188 @@
+"""`Terrain`: a digital elevation map (DEM) with bilinear height and normal queries.
+
+Conventions (DESIGN.md): ``heights[i, j]`` has row i along +y and column j along +x; cell (i, j)
+has its centre at ``(origin_x + j * resolution, origin_y + i * resolution)``; NaN marks an unknown
+cell. Heights between cell centres are bilinear in the four surrounding centres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import check_finite_float, check_positive
+from ..errors import InputError
+
+
+@dataclass(frozen=True, eq=False)
+class Terrain:
+    """A DEM on a regular grid.
+
+    Parameters
+    ----------
+    heights : ndarray of shape (rows, cols), float64, metres
+        Height of each cell centre; NaN = unknown.
+    resolution : float
+        Cell size, metres.
+    origin : ndarray of shape (2,), float64, metres
+        World (x, y) of the centre of cell [0, 0].
+    """
+
+    heights: np.ndarray
+    resolution: float
+    origin: np.ndarray
+
+    def __post_init__(self):
+        heights = np.asarray(self.heights, dtype=np.float64)
+        if heights.ndim != 2 or min(heights.shape) < 2:
+            raise InputError(f"terrain heights must be a 2D array of at least 2 x 2 cells, got shape {heights.shape}")
+        if not np.isfinite(heights).any():
+            raise InputError("terrain heights are all NaN (unknown): a DEM needs at least some known cells")
+        if np.isinf(heights).any():
+            raise InputError("terrain heights contain +/-inf: use NaN for unknown cells")
+        resolution = check_positive(self.resolution, "terrain resolution")
+        origin = np.asarray(self.origin, dtype=np.float64).reshape(-1)
+        if origin.shape != (2,) or not np.isfinite(origin).all():
+            raise InputError(f"terrain origin must be two finite numbers (x, y), got {self.origin!r}")
+        heights = np.ascontiguousarray(heights)
+        heights.setflags(write=False)
+        origin.setflags(write=False)
+        object.__setattr__(self, "heights", heights)
+        object.__setattr__(self, "resolution", resolution)
+        object.__setattr__(self, "origin", origin)
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid."""
+        return self.heights.shape
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) of the cell centres, metres."""
+        rows, cols = self.shape
+        x0, y0 = self.origin
+        return (x0, x0 + (cols - 1) * self.resolution, y0, y0 + (rows - 1) * self.resolution)
+
+    @property
+    def size(self) -> tuple[float, float]:
+        """(size_x, size_y) spanned by the cell centres, metres."""
+        x_min, x_max, y_min, y_max = self.bounds
+        return (x_max - x_min, y_max - y_min)
+
+    @property
+    def unknown_fraction(self) -> float:
+        """Fraction of cells that are NaN."""
+        return float(np.isnan(self.heights).mean())
+
+    def xy_grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """World coordinates of every cell centre, each of shape (rows, cols), metres."""
+        rows, cols = self.shape
+        xs = self.origin[0] + self.resolution * np.arange(cols)
+        ys = self.origin[1] + self.resolution * np.arange(rows)
+        return np.meshgrid(xs, ys)
+
+    def contains(self, x, y, margin: float = 0.0) -> np.ndarray:
+        """Whether (x, y) lies at least ``margin`` metres inside the cell-centre bounds."""
+        x_min, x_max, y_min, y_max = self.bounds
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        return (x >= x_min + margin) & (x <= x_max - margin) & (y >= y_min + margin) & (y <= y_max - margin)
+
+    # ------------------------------------------------------------------ queries
+    def _cell_coords(self, x, y):
+        fx = (np.asarray(x, dtype=float) - self.origin[0]) / self.resolution
+        fy = (np.asarray(y, dtype=float) - self.origin[1]) / self.resolution
+        return fx, fy
+
+    def height_at(self, x, y) -> np.ndarray:
+        """Bilinear height at world (x, y).
+
+        Parameters
+        ----------
+        x, y : array_like of the same shape, metres
+
+        Returns
+        -------
+        ndarray of that shape, metres; NaN outside the grid or next to an unknown cell.
+        """
+        height, _, _ = self._bilinear(x, y)
+        return height
+
+    def gradient_at(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """(dz/dx, dz/dy) of the bilinear surface at world (x, y); NaN where unknown."""
+        _, gx, gy = self._bilinear(x, y)
+        return gx, gy
+
+    def normal_at(self, x, y) -> np.ndarray:
+        """Upward unit normal of the bilinear surface, shape ``x.shape + (3,)``; NaN where unknown."""
+        gx, gy = self.gradient_at(x, y)
+        n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+        return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+    def _bilinear(self, x, y):
+        rows, cols = self.shape
+        fx, fy = self._cell_coords(x, y)
+        inside = (fx >= 0) & (fx <= cols - 1) & (fy >= 0) & (fy <= rows - 1)
+        j0 = np.clip(np.floor(np.where(inside, fx, 0)).astype(np.int64), 0, cols - 2)
+        i0 = np.clip(np.floor(np.where(inside, fy, 0)).astype(np.int64), 0, rows - 2)
+        tx = np.where(inside, fx - j0, 0.0)
+        ty = np.where(inside, fy - i0, 0.0)
+        h = self.heights
+        h00, h01 = h[i0, j0], h[i0, j0 + 1]
+        h10, h11 = h[i0 + 1, j0], h[i0 + 1, j0 + 1]
+        height = (h00 * (1 - tx) + h01 * tx) * (1 - ty) + (h10 * (1 - tx) + h11 * tx) * ty
+        gx = ((h01 - h00) * (1 - ty) + (h11 - h10) * ty) / self.resolution
+        gy = ((h10 - h00) * (1 - tx) + (h11 - h01) * tx) / self.resolution
+        nan = np.where(inside, 0.0, np.nan)
+        return height + nan, gx + nan, gy + nan
+
+    # ------------------------------------------------------------------ patches
+    def crop(self, x, y, half_size) -> "Terrain":
+        """The square patch of cells within ``half_size`` metres (in x and y) of world (x, y).
+
+        Raises
+        ------
+        InputError
+            If the patch would reach beyond the terrain.
+        """
+        x = check_finite_float(x, "x")
+        y = check_finite_float(y, "y")
+        i0, j0, n = self.patch_window(x, y, half_size)
+        return Terrain(self.heights[i0:i0 + n, j0:j0 + n], self.resolution,
+                       (self.origin[0] + j0 * self.resolution, self.origin[1] + i0 * self.resolution))
+
+    def patch_window(self, x: float, y: float, half_size: float) -> tuple[int, int, int]:
+        """(row, col, n) of the n x n window of cells centred on the cell nearest (x, y).
+
+        n = 2 * ceil(half_size / resolution) + 1, so the window's size depends only on the
+        resolution and ``half_size``, never on (x, y).
+        """
+        half = int(np.ceil(check_positive(half_size, "half_size") / self.resolution))
+        n = 2 * half + 1
+        fx, fy = self._cell_coords(x, y)
+        jc, ic = int(np.rint(fx)), int(np.rint(fy))
+        rows, cols = self.shape
+        if jc - half < 0 or ic - half < 0 or jc + half >= cols or ic + half >= rows:
+            x_min, x_max, y_min, y_max = self.bounds
+            raise InputError(
+                f"pose (x={x:.3f}, y={y:.3f}) is too near the terrain edge or outside it: the robot needs "
+                f"{half * self.resolution:.2f} m of terrain around it, so x must lie in "
+                f"[{x_min + half * self.resolution:.2f}, {x_max - half * self.resolution:.2f}] and y in "
+                f"[{y_min + half * self.resolution:.2f}, {y_max - half * self.resolution:.2f}]")
+        return ic - half, jc - half, n
+
+    # ------------------------------------------------------------------ files
+    @classmethod
+    def load(cls, path) -> "Terrain":
+        """Load a terrain file (`.npz` as DESIGN.md defines it, or any format `terrain.io` reads)."""
+        from .io import load_terrain
+
+        return load_terrain(path)
+
+    def save(self, path) -> None:
+        """Write the terrain (`.npz`, or `.tif` with the io extra)."""
+        from .io import save_terrain
+
+        save_terrain(self, path)
