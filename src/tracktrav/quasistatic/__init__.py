@@ -1,0 +1,1 @@
+"""quasistatic layer (being written)."""
