@@ -1,1 +1,9 @@
-"""costs layer (being written)."""
+"""Traversability costs of a stable state (paper section 3.3): G (clearance), O (orientation), A (stability).
+
+Each cost has a public numpy-level function (validated input, `InputError` on bad input) and a
+``numba.njit`` kernel with the same maths that batch solvers call from their own njit loops.
+"""
+
+from .clearance import directed_hausdorff_grid, ground_clearance
+
+__all__ = ["ground_clearance", "directed_hausdorff_grid"]
