@@ -5,5 +5,7 @@ Each cost has a public numpy-level function (validated input, `InputError` on ba
 """
 
 from .clearance import directed_hausdorff_grid, ground_clearance
+from .orientation import check_weights, orientation_cost, orientation_cost_kernel
 
-__all__ = ["ground_clearance", "directed_hausdorff_grid"]
+__all__ = ["ground_clearance", "directed_hausdorff_grid", "orientation_cost", "orientation_cost_kernel",
+           "check_weights"]

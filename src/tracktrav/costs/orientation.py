@@ -1,0 +1,101 @@
+"""Orientation cost O (paper eq. 2).
+
+    O = (o_r (1 - cos roll) + o_p (1 - cos pitch) + o_y (1 - cos dyaw)) / (o_r + o_p + o_y)
+
+roll and pitch are the stable state's angles, dyaw the drift of its yaw from the prescribed one;
+o_r, o_p, o_y >= 0 weigh them (only their ratios matter). O is 0 level and on course, 1/3 per
+right angle with equal weights, and even in every angle.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..errors import InputError
+
+
+def _orientation(roll, pitch, dyaw, o_r, o_p, o_y):
+    """eq. 2 for scalars or arrays (the one implementation; numba compiles it as the kernel)."""
+    return (o_r * (1.0 - np.cos(roll)) + o_p * (1.0 - np.cos(pitch)) + o_y * (1.0 - np.cos(dyaw))) / (o_r + o_p + o_y)
+
+
+orientation_cost_kernel = numba.njit(cache=True, nogil=True)(_orientation)
+orientation_cost_kernel.__doc__ = """O of eq. 2 (numba kernel), callable from njit code.
+
+Parameters
+----------
+roll, pitch, dyaw : float, radians
+o_r, o_p, o_y : float
+    Weights, already checked (>= 0, positive sum).
+
+Returns
+-------
+float (dimensionless).
+"""
+
+
+def check_weights(weights) -> tuple[float, float, float]:
+    """Return (o_r, o_p, o_y) as floats >= 0 with a positive sum.
+
+    ``weights`` is a sequence of three numbers or an object with ``roll``, ``pitch`` and ``yaw``
+    attributes (`tracktrav.robot.CostWeights`).
+    """
+    if all(hasattr(weights, a) for a in ("roll", "pitch", "yaw")):
+        weights = (weights.roll, weights.pitch, weights.yaw)
+    try:
+        arr = np.asarray(weights, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"weights must be three numbers (o_r, o_p, o_y), got {weights!r}") from None
+    if arr.shape != (3,):
+        got = arr.shape[0] if arr.ndim == 1 else f"shape {arr.shape}"
+        raise InputError(f"weights must be three numbers (o_r, o_p, o_y), got {got}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"weights must be finite, got {tuple(arr.tolist())}")
+    if (arr < 0).any():
+        raise InputError(f"weights must be >= 0 (o_r, o_p, o_y), got {tuple(arr.tolist())}")
+    if arr.sum() <= 0:
+        raise InputError(f"weights must have a positive sum (at least one angle must count), got {tuple(arr.tolist())}")
+    return float(arr[0]), float(arr[1]), float(arr[2])
+
+
+def _check_angle(value, name: str) -> np.ndarray:
+    if value is None:
+        raise InputError(f"{name} must be numeric (radians), got None")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numeric (radians), got {value!r}") from None
+
+
+def orientation_cost(roll, pitch, dyaw, weights=(1.0, 1.0, 1.0)):
+    """Orientation cost O of the paper's eq. 2, vectorised with numpy broadcasting.
+
+    Parameters
+    ----------
+    roll, pitch : array_like, radians
+        Roll and pitch of the stable state.
+    dyaw : array_like, radians
+        Drift of the yaw from the prescribed yaw.
+    weights : (o_r, o_p, o_y) or `CostWeights`, optional
+        Non-negative weights with a positive sum. Default (1, 1, 1).
+
+    Returns
+    -------
+    float for scalar input, else ndarray of the broadcast shape; dimensionless, in [0, 2].
+    NaN angles give NaN.
+
+    Raises
+    ------
+    InputError
+        If an angle is not numeric, the angles do not broadcast, or the weights are invalid.
+    """
+    o_r, o_p, o_y = check_weights(weights)
+    r, p, y = _check_angle(roll, "roll"), _check_angle(pitch, "pitch"), _check_angle(dyaw, "dyaw")
+    try:
+        np.broadcast_shapes(r.shape, p.shape, y.shape)
+    except ValueError:
+        raise InputError(f"roll, pitch and dyaw must broadcast to one shape, got shapes "
+                         f"{r.shape}, {p.shape}, {y.shape}") from None
+    out = _orientation(r, p, y, o_r, o_p, o_y)
+    return float(out) if np.ndim(out) == 0 else out
