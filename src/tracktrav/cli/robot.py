@@ -27,7 +27,7 @@ def show(robot: str = typer.Argument(..., help="preset name or robot .yaml file"
     from rich.table import Table
 
     r = load_robot(robot)
-    console = Console()
+    console = Console(width=120)
     c = r.chassis
     console.print(f"[bold]{r.name}[/bold]  {r.description}")
     console.print(f"source: {r.source}   total mass: {r.total_mass:.2f} kg   reach: {r.reach:.3f} m   "

@@ -22,7 +22,7 @@ FREEJOINT = "root"
 
 
 def _f(values) -> str:
-    return " ".join(f"{float(v):.6g}" for v in np.atleast_1d(values))
+    return " ".join(f"{float(v):.9g}" for v in np.atleast_1d(values))
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,7 @@ def mjcf_robot(robot: RobotModel, pos=(0.0, 0.0, 0.0)) -> MjcfRobot:
 
     def inertial(body):
         com, mass, diag = inertials[body]
-        return f'<inertial pos="{_f(com)}" mass="{mass:.6g}" diaginertia="{_f(diag)}"/>'
+        return f'<inertial pos="{_f(com)}" mass="{mass:.9g}" diaginertia="{_f(diag)}"/>'
 
     def geoms(body):
         return "\n".join(_geom_xml(p) for p in prims if p.body == body)
@@ -107,7 +107,7 @@ def mjcf_robot(robot: RobotModel, pos=(0.0, 0.0, 0.0)) -> MjcfRobot:
                 f'<body name="{f.name}" pos="{_f(np.asarray(f.pivot) - origin)}" '
                 f'quat="{_f(quat_from_matrix(flipper_mount(f)))}">\n'
                 f'<joint name="{flipper_joint(f.name)}" type="hinge" axis="0 1 0" limited="true" '
-                f'range="{lo:.6g} {hi:.6g}" ref="0"/>\n{inertial(f.name)}\n{geoms(f.name)}\n</body>')
+                f'range="{lo:.9g} {hi:.9g}" ref="0"/>\n{inertial(f.name)}\n{geoms(f.name)}\n</body>')
         return "\n".join(out)
 
     chassis_flippers = flippers_on("chassis")
@@ -120,7 +120,7 @@ def mjcf_robot(robot: RobotModel, pos=(0.0, 0.0, 0.0)) -> MjcfRobot:
         children.append(
             f'<body name="{t.name}" pos="{_f(b.pivot)}">\n'
             f'<joint name="{bogie_joint(t.name)}" type="hinge" axis="0 1 0" limited="true" '
-            f'range="{b.limits[0]:.6g} {b.limits[1]:.6g}" stiffness="{b.stiffness:.6g}" damping="{b.damping:.6g}"/>\n'
+            f'range="{b.limits[0]:.9g} {b.limits[1]:.9g}" stiffness="{b.stiffness:.9g}" damping="{b.damping:.9g}"/>\n'
             f'{inertial(t.name)}\n{geoms(t.name)}\n{flippers_on(t.name)}\n</body>')
     body = (f'<body name="chassis" childclass="robot" pos="{_f(pos)}">\n<freejoint name="{FREEJOINT}"/>\n'
             f'{inertial("chassis")}\n{geoms("chassis")}\n{chassis_flippers}\n' + "\n".join(children) + "\n</body>")
@@ -190,15 +190,15 @@ def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
             if p.kind == "box":
                 geo, rpy = f'<box size="{_f(2 * np.asarray(p.size))}"/>', "0 0 0"
             elif p.kind == "cylinder":
-                geo, rpy = f'<cylinder radius="{p.size[0]:.6g}" length="{2 * p.size[1]:.6g}"/>', "1.570796 0 0"
+                geo, rpy = f'<cylinder radius="{p.size[0]:.9g}" length="{2 * p.size[1]:.9g}"/>', "1.570796 0 0"
             else:
                 (mesh_dir / f"{p.name}.obj").write_text(_obj_text(p.vertices))
                 geo, rpy = f'<mesh filename="{mesh_prefix}/{p.name}.obj"/>', "0 0 0"
             shapes.append(f'  <collision name="{p.name}"><origin xyz="{_f(p.pos)}" rpy="{rpy}"/>'
                           f'<geometry>{geo}</geometry></collision>\n'
                           f'  <visual><origin xyz="{_f(p.pos)}" rpy="{rpy}"/><geometry>{geo}</geometry></visual>')
-        return (f'<link name="{body}">\n  <inertial><origin xyz="{_f(com)}"/><mass value="{mass:.6g}"/>'
-                f'<inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz:.6g}"/></inertial>\n'
+        return (f'<link name="{body}">\n  <inertial><origin xyz="{_f(com)}"/><mass value="{mass:.9g}"/>'
+                f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" izz="{izz:.9g}"/></inertial>\n'
                 + "\n".join(shapes) + "\n</link>")
 
     parts = [link("chassis")]
@@ -207,15 +207,15 @@ def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
         parts.append(link(t.name))
         parts.append(f'<joint name="{bogie_joint(t.name)}" type="revolute"><parent link="chassis"/>'
                      f'<child link="{t.name}"/><origin xyz="{_f(b.pivot)}"/><axis xyz="0 1 0"/>'
-                     f'<limit lower="{b.limits[0]:.6g}" upper="{b.limits[1]:.6g}" effort="1000" velocity="10"/>'
-                     f'<dynamics damping="{b.damping:.6g}"/></joint>')
+                     f'<limit lower="{b.limits[0]:.9g}" upper="{b.limits[1]:.9g}" effort="1000" velocity="10"/>'
+                     f'<dynamics damping="{b.damping:.9g}"/></joint>')
     for f in robot.flippers:
         parts.append(link(f.name))
         origin = np.asarray(f.pivot) - body_origin(robot, f.body)
         yaw = 0.0 if f.direction > 0 else np.pi
         parts.append(f'<joint name="{flipper_joint(f.name)}" type="revolute"><parent link="{f.body}"/>'
-                     f'<child link="{f.name}"/><origin xyz="{_f(origin)}" rpy="0 0 {yaw:.6g}"/><axis xyz="0 1 0"/>'
-                     f'<limit lower="{f.limits[0]:.6g}" upper="{f.limits[1]:.6g}" effort="200" velocity="2"/></joint>')
+                     f'<child link="{f.name}"/><origin xyz="{_f(origin)}" rpy="0 0 {yaw:.9g}"/><axis xyz="0 1 0"/>'
+                     f'<limit lower="{f.limits[0]:.9g}" upper="{f.limits[1]:.9g}" effort="200" velocity="2"/></joint>')
     return f'<?xml version="1.0"?>\n<robot name="{robot.name}">\n' + "\n".join(parts) + "\n</robot>\n"
 
 

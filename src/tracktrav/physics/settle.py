@@ -1,0 +1,103 @@
+"""Algorithm 1 of the paper: overlay the robot above the terrain and step until it is at rest."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..robot.geometry import body_poses, collision_primitives, underside_samples
+from ..robot.model import RobotModel
+from ..terrain.features import fit_plane
+from ..transforms import matrix_from_rpy, quat_from_matrix, rot_z
+from .guards import check_step, warning_counts
+from .scene import Patch, Scene
+
+
+@dataclass
+class SettleResult:
+    """The chassis at rest (patch-local frame) and how it got there."""
+
+    converged: bool
+    steps: int
+    speed_history: np.ndarray  # (steps, 2): linear m/s, angular rad/s
+
+
+_PROFILE_CACHE: dict = {}
+
+
+def robot_outline(robot: RobotModel) -> tuple[np.ndarray, list[str]]:
+    """Points (P, 3) on the robot's lower surfaces in body frames (flippers at their start angles too)."""
+    cached = _PROFILE_CACHE.get(robot)
+    if cached is None:
+        points, bodies = underside_samples(robot, 0.04)
+        extra = [p.vertices for p in collision_primitives(robot) if p.kind == "hull"]
+        names = [p.body for p in collision_primitives(robot) if p.kind == "hull"]
+        pts = [points] + extra
+        all_bodies = list(bodies) + [b for b, v in zip(names, extra) for _ in range(len(v))]
+        cached = (np.vstack(pts), all_bodies)
+        _PROFILE_CACHE[robot] = cached
+    return cached
+
+
+def overlay_pose(patch: Patch, robot: RobotModel, x_local: float, y_local: float, yaw: float,
+                 drop_height: float) -> tuple[float, float, float]:
+    """(z, roll, pitch) of the overlay: level with the best-fit plane under the robot, its lowest
+    point ``drop_height`` above the terrain (patch-local frame)."""
+    terrain = patch.terrain
+    xs, ys = terrain.xy_grid()
+    cx, cy = patch.frame.offset[:2]
+    near = np.hypot(xs - cx - x_local, ys - cy - y_local) <= robot.reach
+    plane = fit_plane(xs[near], ys[near], patch.heights_local[near])
+    normal = np.array([-plane.a, -plane.b, 1.0]) / np.hypot(np.hypot(plane.a, plane.b), 1.0)
+    n_h = rot_z(-yaw) @ normal
+    roll = float(np.arcsin(np.clip(-n_h[1], -1, 1)))
+    pitch = float(np.arctan2(n_h[0], n_h[2]))
+
+    points, bodies = robot_outline(robot)
+    poses = body_poses(robot)
+    base = np.vstack([poses[b][0] @ p + poses[b][1] for p, b in zip(points, bodies)])
+    world = base @ matrix_from_rpy(roll, pitch, yaw).T + np.array([x_local, y_local, 0.0])
+    ground = terrain.height_at(world[:, 0] + cx, world[:, 1] + cy) - patch.frame.offset[2]
+    z = float(np.nanmax(ground - world[:, 2])) + drop_height
+    return z, roll, pitch
+
+
+def reset_robot(scene: Scene, robot: RobotModel, x: float, y: float, z: float, roll: float, pitch: float,
+                yaw: float) -> None:
+    """Put the robot at a pose (patch-local), bogies at 0, flippers held at their start angles, at rest."""
+    m, d = scene.model, scene.data
+    mujoco.mj_resetData(m, d)
+    a = scene.free_qpos
+    d.qpos[a:a + 3] = (x, y, z)
+    d.qpos[a + 3:a + 7] = quat_from_matrix(matrix_from_rpy(roll, pitch, yaw))
+    for k, f in enumerate(robot.flippers):
+        d.qpos[scene.flipper_qpos[k]] = f.start
+        m.eq_data[scene.hold_eq[k], 0] = f.start
+    d.qpos[scene.bogie_qpos] = 0.0
+    mujoco.mj_forward(m, d)
+
+
+def settle(scene: Scene, options, state: dict) -> SettleResult:
+    """Step until the chassis's linear and angular speeds stay below the tolerances.
+
+    Both speeds must stay below ``options.linear_tolerance`` / ``options.angular_tolerance`` for
+    ``options.rest_steps`` consecutive steps; at ``options.max_steps`` the result is returned with
+    ``converged=False``. Every step is guarded (`PhysicsError` on warnings or NaN).
+    """
+    m, d = scene.model, scene.data
+    v_adr = m.jnt_dofadr[0]
+    history = np.empty((options.max_steps, 2))
+    calm = 0
+    warnings_before = warning_counts(d)
+    for step in range(options.max_steps):
+        mujoco.mj_step(m, d)
+        check_step(d, warnings_before, state)
+        linear = float(np.linalg.norm(d.qvel[v_adr:v_adr + 3]))
+        angular = float(np.linalg.norm(d.qvel[v_adr + 3:v_adr + 6]))
+        history[step] = (linear, angular)
+        calm = calm + 1 if (linear < options.linear_tolerance and angular < options.angular_tolerance) else 0
+        if calm >= options.rest_steps:
+            return SettleResult(True, step + 1, history[:step + 1].copy())
+    return SettleResult(False, options.max_steps, history)

@@ -1,0 +1,98 @@
+"""One query through the physics stabiliser: patch, Algorithm 1, Algorithm 2, world-frame state."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..robot.geometry import underside_samples
+from ..robot.model import RobotModel
+from ..terrain.dem import Terrain
+from ..transforms import rpy_from_matrix, wrap_angle
+from .articulate import articulate
+from .scene import extract_patch, get_scene
+from .settle import overlay_pose, reset_robot, settle
+
+
+@dataclass
+class StableState:
+    """The stable state in world coordinates, before costs."""
+
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+    dx: float
+    dy: float
+    dyaw: float
+    bogie_angles: np.ndarray
+    flipper_angles: np.ndarray
+    flipper_in_contact: np.ndarray
+    flipper_at_limit: np.ndarray
+    contacts: np.ndarray        # (K, 3) world
+    com: np.ndarray             # (3,) world
+    underside: np.ndarray       # (P, 3) world samples of the robot base facing the terrain
+    vicinity: Terrain           # the DEM patch around the robot
+    converged: bool
+    steps: int
+    speed_history: np.ndarray
+    timings: dict
+
+
+_UNDERSIDE: dict = {}
+
+
+def _underside(robot: RobotModel, spacing: float):
+    key = (robot, spacing)
+    if key not in _UNDERSIDE:
+        points, bodies = underside_samples(robot, spacing)
+        _UNDERSIDE[key] = (points, bodies)
+    return _UNDERSIDE[key]
+
+
+def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float, options) -> StableState:
+    """Run Algorithms 1 and 2 at s_path = (x, y, yaw) and return the world-frame state."""
+    t0 = time.perf_counter()
+    patch = extract_patch(terrain, robot, x, y, options.patch_margin)
+    h_range = float(patch.heights_local.max())
+    scene = get_scene(robot, patch.heights_local.shape[0], terrain.resolution, h_range, options.timestep,
+                      options.friction)
+    scene.load_patch(patch.heights_local)
+    xl, yl = np.array([x, y]) - patch.frame.offset[:2]
+    z0, roll0, pitch0 = overlay_pose(patch, robot, xl, yl, yaw, options.drop_height)
+    reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw)
+    where = {"x": float(x), "y": float(y), "yaw_deg": float(np.degrees(yaw))}
+    settled = settle(scene, options, where)
+    t1 = time.perf_counter()
+
+    m, d = scene.model, scene.data
+    d.qvel[:] = 0.0
+    art = articulate(scene, robot, options.flipper_tolerance)
+    mujoco.mj_comPos(m, d)
+    t2 = time.perf_counter()
+
+    contacts = np.array([d.contact[i].pos for i in range(d.ncon) if d.contact[i].dist < 0]).reshape(-1, 3)
+    chassis = scene.chassis_body
+    R = d.xmat[chassis].reshape(3, 3)
+    roll, pitch, yaw_final = rpy_from_matrix(R)
+    position = patch.frame.to_world(d.xpos[chassis])
+    points, bodies = _underside(robot, options.clearance_spacing)
+    underside = np.empty_like(points)
+    for body in set(bodies):
+        mask = np.array([b == body for b in bodies])
+        bid = scene.body_ids[body]
+        underside[mask] = points[mask] @ d.xmat[bid].reshape(3, 3).T + d.xpos[bid]
+    return StableState(
+        x=float(position[0]), y=float(position[1]), z=float(position[2]), roll=roll, pitch=pitch, yaw=yaw_final,
+        dx=float(position[0] - x), dy=float(position[1] - y), dyaw=float(wrap_angle(yaw_final - yaw)),
+        bogie_angles=d.qpos[scene.bogie_qpos].copy(), flipper_angles=art.angles,
+        flipper_in_contact=art.in_contact, flipper_at_limit=art.at_limit,
+        contacts=patch.frame.to_world(contacts), com=patch.frame.to_world(d.subtree_com[chassis]),
+        underside=patch.frame.to_world(underside), vicinity=patch.terrain,
+        converged=settled.converged, steps=settled.steps, speed_history=settled.speed_history,
+        timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3})

@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+
+from tracktrav import InputError
+from tracktrav.terrain import generators, patch_features
+
+
+@pytest.mark.parametrize("roughness, corr", [(0.0, 0.2), (0.02, 0.0), (0.05, 0.2), (0.2, 0.5)])
+def test_rough_has_exactly_the_requested_roughness_about_the_best_fit_plane(roughness, corr):
+    t = generators.rough(4.0, 0.05, roughness=roughness, correlation_length=corr, slope=np.radians(12),
+                         aspect=np.radians(-40), rng=3)
+    f = patch_features(t)
+    assert f.roughness == pytest.approx(roughness, abs=1e-12)
+    assert f.slope == pytest.approx(np.radians(12), abs=1e-9)
+    assert f.aspect == pytest.approx(np.radians(-40), abs=1e-9)
+
+
+def test_rough_is_deterministic_for_a_seed():
+    a = generators.rough(2.0, 0.05, roughness=0.05, rng=11).heights
+    b = generators.rough(2.0, 0.05, roughness=0.05, rng=11).heights
+    c = generators.rough(2.0, 0.05, roughness=0.05, rng=12).heights
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_plane_aspect_is_the_direction_of_steepest_ascent():
+    t = generators.plane(4.0, 0.05, slope=np.radians(10), aspect=np.radians(90))
+    assert t.height_at(0.0, 1.0) == pytest.approx(np.tan(np.radians(10)))
+    assert t.height_at(1.0, 0.0) == pytest.approx(0.0)
+
+
+def test_step_stairs_ditch_gap():
+    s = generators.step(4.0, 0.05, height=0.3, position=0.5)
+    assert s.height_at(0.45, 0) == 0 and s.height_at(0.55, 0) == pytest.approx(0.3)
+    st = generators.stairs(4.0, 0.05, rise=0.2, run=0.3, count=3, start=0.0)
+    assert [st.height_at(x, 0.0) for x in (-0.1, 0.1, 0.4, 0.7, 1.5)] == pytest.approx([0, 0.2, 0.4, 0.6, 0.6])
+    d = generators.ditch(4.0, 0.05, width=0.4, depth=0.25)
+    assert d.height_at(0.0, 0.0) == pytest.approx(-0.25) and d.height_at(0.5, 0.0) == 0
+    g = generators.gap(4.0, 0.05, width=0.4)
+    assert g.height_at(0.0, 1.0) == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: generators.plane(4.0, 0.05, slope=np.radians(95)), "slope must be in"),
+    (lambda: generators.rough(4.0, 0.05, roughness=-1), "roughness must be >= 0"),
+    (lambda: generators.plane(4.0, -0.05), "resolution must be > 0"),
+    (lambda: generators.stairs(4.0, 0.05, count=0), "count must be a positive integer"),
+    (lambda: generators.make("moon"), "unknown terrain kind 'moon'"),
+])
+def test_bad_generator_arguments(call, message):
+    with pytest.raises(InputError, match=message):
+        call()
