@@ -1,0 +1,330 @@
+"""Mobility regression: models of each cost and flipper angle against the terrain features.
+
+Two models per target (G, O, A and every ``flipper_<name>`` angle):
+
+* the paper's trend (Fig. 9): a cubic polynomial of the terrain complexity
+  c = slope / slope_max + roughness / roughness_max (each normalised by the top of its training
+  range, so c spans [0, 2]), with a spread band;
+* the mobility model: a polynomial over the inputs (slope / slope_max, roughness / roughness_max,
+  cos h, sin h, |cos h|, |sin h|), h the heading relative to the slope direction, fitted by ridge
+  least squares; its total degree (2 to 4) is chosen per target on a validation split of the
+  training rows. The spread is a second, quadratic polynomial fitted to the absolute residuals:
+  sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals); the band is mean +/- 1.2816
+  sigma (10 % and 90 % quantiles under that assumption; its held-out coverage is reported).
+
+The correlation length of the training patches is not an input (it cannot be measured cheaply on
+an arbitrary DEM): the model averages over it, and it contributes to the spread.
+
+Everything is stored as plain arrays in JSON (`MobilityModel.save`), never pickled.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .patches import FeatureRanges
+
+MODEL_FORMAT = "tracktrav-mobility-model"
+MODEL_VERSION = 1
+BASE_TARGETS = ("G", "O", "A")
+INPUTS = ("slope_n", "roughness_n", "cos_h", "sin_h", "abs_cos_h", "abs_sin_h")
+DEGREES = (2, 3, 4)
+SPREAD_DEGREE = 2
+TREND_DEGREE = 3
+SPREAD_Z = 1.2815515655446004  # 90 % quantile of the standard normal
+MAD_TO_STD = math.sqrt(math.pi / 2)
+
+
+def monomial_powers(n_vars: int, degree: int) -> np.ndarray:
+    """Exponents (P, n_vars) of every monomial of total degree <= ``degree``, sorted by degree.
+
+    Sorting by total degree makes the monomials of degree <= d a prefix of the list.
+    """
+    rows = []
+    for d in range(degree + 1):
+        for combo in itertools.combinations_with_replacement(range(n_vars), d):
+            p = [0] * n_vars
+            for k in combo:
+                p[k] += 1
+            rows.append(p)
+    return np.array(rows, dtype=np.int64).reshape(-1, n_vars)
+
+
+def n_terms(n_vars: int, degree: int) -> int:
+    """Number of monomials of total degree <= ``degree`` in ``n_vars`` variables."""
+    return math.comb(n_vars + degree, degree)
+
+
+def _parents(powers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each monomial but the constant: (parent row, variable) with monomial = parent * variable."""
+    lookup = {tuple(p): i for i, p in enumerate(powers)}
+    parent, var = np.zeros(len(powers), np.int64), np.zeros(len(powers), np.int64)
+    for i, p in enumerate(powers[1:], start=1):
+        k = int(np.flatnonzero(p)[0])
+        q = p.copy()
+        q[k] -= 1
+        parent[i], var[i] = lookup[tuple(q)], k
+    return parent, var
+
+
+def design(inputs: np.ndarray, powers: np.ndarray) -> np.ndarray:
+    """Design matrix (N, P) of the monomials ``powers`` (P, n_vars) of ``inputs`` (N, n_vars)."""
+    inputs = np.asarray(inputs, dtype=float)
+    parent, var = _parents(powers)
+    out = np.empty((len(powers), len(inputs)))
+    out[0] = 1.0
+    cols = np.ascontiguousarray(inputs.T)
+    for i in range(1, len(powers)):
+        np.multiply(out[parent[i]], cols[var[i]], out=out[i])
+    return out.T
+
+
+def model_inputs(slope, roughness, heading, scales) -> np.ndarray:
+    """The inputs (N, 6) of the mobility model from features (radians, metres, radians)."""
+    slope, roughness, heading = (np.asarray(v, dtype=float).reshape(-1) for v in (slope, roughness, heading))
+    c, s = np.cos(heading), np.sin(heading)
+    return np.column_stack([slope / scales[0], roughness / scales[1], c, s, np.abs(c), np.abs(s)])
+
+
+def complexity(slope, roughness, scales):
+    """The paper's terrain complexity: slope / scales[0] + roughness / scales[1] (Fig. 9)."""
+    return np.asarray(slope, dtype=float) / scales[0] + np.asarray(roughness, dtype=float) / scales[1]
+
+
+def _ridge(X: np.ndarray, y: np.ndarray, lam: float = 1e-8) -> np.ndarray:
+    """Least squares with a tiny ridge (relative to the mean diagonal) for collinear monomials."""
+    gram = X.T @ X
+    gram[np.diag_indices_from(gram)] += lam * np.trace(gram) / len(gram)
+    return np.linalg.solve(gram, X.T @ y)
+
+
+def r2_score(y, pred) -> float:
+    y, pred = np.asarray(y, float), np.asarray(pred, float)
+    ss = float(((y - y.mean()) ** 2).sum())
+    return float(1 - ((y - pred) ** 2).sum() / ss) if ss > 0 else float("nan")
+
+
+@dataclass
+class MobilityModel:
+    """A fitted mobility model (see the module docstring). Save/load with `save` and `load_model`.
+
+    Attributes
+    ----------
+    robot_name, robot_hash : the robot it was trained for. method : stabiliser of the dataset.
+    ranges : FeatureRanges the dataset sampled. trained : realised feature ranges of the training
+        rows, ``{"slope": (lo, hi) rad, "roughness": (lo, hi) m}``; predictions outside warn.
+    window_half_size : m, half side of the window whose features are measured (the robot's reach).
+    scales : (slope_max rad, roughness_max m) normalising the inputs and the complexity.
+    targets : names. powers : (P, 6) monomial exponents (degree <= 4).
+    coef : target -> (P_t,) coefficients of the mean; spread_coef : target -> (P_2,) of E|residual|.
+    trend : target -> {"coef": cubic polyfit in c (highest power first), "spread_coef": quadratic}.
+    metrics : held-out accuracy. info : free metadata (sample counts, seed, ...).
+    """
+
+    robot_name: str
+    robot_hash: str
+    method: str
+    ranges: FeatureRanges
+    trained: dict
+    window_half_size: float
+    scales: tuple[float, float]
+    targets: list[str]
+    powers: np.ndarray
+    coef: dict
+    spread_coef: dict
+    trend: dict
+    metrics: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ evaluation
+    def coefficient_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(P, T) mean and spread coefficients, zero-padded, in `targets` order (cached)."""
+        cached = getattr(self, "_matrices", None)
+        if cached is None:
+            P = len(self.powers)
+            mean = np.zeros((P, len(self.targets)))
+            spread = np.zeros((P, len(self.targets)))
+            for t, name in enumerate(self.targets):
+                mean[:len(self.coef[name]), t] = self.coef[name]
+                spread[:len(self.spread_coef[name]), t] = self.spread_coef[name]
+            used = max(max(len(c) for c in self.coef.values()), max(len(c) for c in self.spread_coef.values()))
+            cached = (mean[:used], spread[:used], used)
+            object.__setattr__(self, "_matrices", cached)
+        return cached
+
+    def evaluate(self, slope, roughness, heading) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and spread (std), each (N, T), at features (radians, metres, radians)."""
+        mean_c, spread_c, used = self.coefficient_matrices()
+        X = design(model_inputs(slope, roughness, heading, self.scales), self.powers[:used])
+        mean = X @ mean_c
+        sigma = MAD_TO_STD * np.maximum(X @ spread_c, 0.0)
+        return mean, sigma
+
+    def trend_at(self, target: str, c) -> tuple[np.ndarray, np.ndarray]:
+        """The Fig. 9 trend of ``target`` at complexity ``c``: (mean, spread std)."""
+        tr = self.trend[target]
+        c = np.asarray(c, dtype=float)
+        return np.polyval(tr["coef"], c), MAD_TO_STD * np.maximum(np.polyval(tr["spread_coef"], c), 0.0)
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict:
+        return {"format_name": MODEL_FORMAT, "version": MODEL_VERSION,
+                "robot": {"name": self.robot_name, "hash": self.robot_hash}, "method": self.method,
+                "ranges": self.ranges.to_dict(),
+                "trained": {"slope_deg": [math.degrees(v) for v in self.trained["slope"]],
+                            "roughness": [float(v) for v in self.trained["roughness"]]},
+                "window_half_size": float(self.window_half_size),
+                "scales": {"slope_deg": math.degrees(self.scales[0]), "roughness": float(self.scales[1])},
+                "inputs": list(INPUTS), "targets": list(self.targets), "powers": self.powers.tolist(),
+                "coef": {k: np.asarray(v, float).tolist() for k, v in self.coef.items()},
+                "spread_coef": {k: np.asarray(v, float).tolist() for k, v in self.spread_coef.items()},
+                "trend": {k: {"coef": np.asarray(v["coef"], float).tolist(),
+                              "spread_coef": np.asarray(v["spread_coef"], float).tolist()}
+                          for k, v in self.trend.items()},
+                "metrics": self.metrics, "info": self.info}
+
+    def save(self, path) -> None:
+        """Write the model as JSON."""
+        from .dataset import write_json
+
+        write_json(path, self.to_dict())
+
+    @classmethod
+    def from_dict(cls, data, where: str = "model") -> "MobilityModel":
+        if not isinstance(data, dict) or data.get("format_name") != MODEL_FORMAT:
+            raise InputError(f"{where} is not a tracktrav mobility model (format_name {MODEL_FORMAT!r} expected)")
+        if data.get("version") != MODEL_VERSION:
+            raise InputError(f"{where} is a mobility model of version {data.get('version')!r}; this tracktrav "
+                             f"reads version {MODEL_VERSION}: retrain it with `tracktrav learn`")
+        try:
+            powers = np.array(data["powers"], dtype=np.int64).reshape(-1, len(INPUTS))
+            return cls(robot_name=data["robot"]["name"], robot_hash=data["robot"]["hash"], method=data["method"],
+                       ranges=FeatureRanges.from_dict(data["ranges"]),
+                       trained={"slope": tuple(math.radians(v) for v in data["trained"]["slope_deg"]),
+                                "roughness": tuple(float(v) for v in data["trained"]["roughness"])},
+                       window_half_size=float(data["window_half_size"]),
+                       scales=(math.radians(data["scales"]["slope_deg"]), float(data["scales"]["roughness"])),
+                       targets=list(data["targets"]), powers=powers,
+                       coef={k: np.array(v, float) for k, v in data["coef"].items()},
+                       spread_coef={k: np.array(v, float) for k, v in data["spread_coef"].items()},
+                       trend={k: {"coef": np.array(v["coef"], float), "spread_coef": np.array(v["spread_coef"], float)}
+                              for k, v in data["trend"].items()},
+                       metrics=data.get("metrics", {}), info=data.get("info", {}))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{where} is a damaged mobility model (missing or bad {exc})") from None
+
+    def check_robot(self, robot) -> None:
+        """Raise `InputError` unless ``robot`` is the robot this model was trained for."""
+        from .dataset import robot_hash
+
+        h = robot_hash(robot)
+        if robot.name != self.robot_name or h != self.robot_hash:
+            raise InputError(f"this mobility model was trained for robot {self.robot_name} (model {self.robot_hash}), "
+                             f"not {robot.name} (model {h}): train one for it with `tracktrav learn`")
+
+
+def load_model(path, robot=None) -> MobilityModel:
+    """Read a model JSON file; with ``robot``, also check it was trained for that robot."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"model file {path} does not exist")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        raise InputError(f"model file {path} is not JSON: give a model written by `tracktrav learn`") from None
+    model = MobilityModel.from_dict(data, f"model file {path}")
+    if robot is not None:
+        model.check_robot(robot)
+    return model
+
+
+def target_names(columns: dict) -> list[str]:
+    """G, O, A and every ``flipper_*`` column present."""
+    return [t for t in BASE_TARGETS if t in columns] + sorted(
+        (k for k in columns if k.startswith("flipper_")), key=list(columns).index)
+
+
+def split_indices(n: int, test_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(train, test) row positions of a seeded random split."""
+    if not 0 < test_fraction < 1:
+        raise InputError(f"test_fraction must be in (0, 1), got {test_fraction!r}")
+    perm = np.random.default_rng([int(seed), 7]).permutation(n)
+    n_test = max(1, int(round(test_fraction * n)))
+    return np.sort(perm[n_test:]), np.sort(perm[:n_test])
+
+
+def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, ranges: FeatureRanges,
+              window_half_size: float, test_fraction: float = 0.2, seed: int = 0) -> MobilityModel:
+    """Fit trend and mobility models of every target and measure them on a held-out split.
+
+    Parameters
+    ----------
+    columns : dict of column arrays of a dataset (see `tracktrav.learn.samples.column_names`);
+        rows with ``valid`` False are left out.
+    test_fraction : share of the valid rows held out (never seen by any fit, degree choice included).
+
+    Returns
+    -------
+    MobilityModel with ``metrics[target]`` = {"r2", "mae", "band_coverage", "trend_r2", "trend_mae",
+    "degree", "n_train", "n_test"}.
+    """
+    valid = np.asarray(columns["valid"], bool) & np.isfinite(columns["slope"]) & np.isfinite(columns["roughness"])
+    n_valid = int(valid.sum())
+    if n_valid < 20:
+        raise InputError(f"need at least 20 valid samples to fit a mobility model, got {n_valid}")
+    rows = np.flatnonzero(valid)
+    slope, rough, heading = (np.asarray(columns[k], float)[rows] for k in ("slope", "roughness", "heading"))
+    scales = (max(ranges.slope[1], 1e-6), max(ranges.roughness[1], 1e-6))
+    train, test = split_indices(len(rows), test_fraction, seed)
+    inner_fit, inner_val = (train[k] for k in split_indices(len(train), 0.2, seed + 1))
+    powers = monomial_powers(len(INPUTS), max(DEGREES))
+    X = design(model_inputs(slope, rough, heading, scales), powers)
+    c = complexity(slope, rough, scales)
+    n_spread = n_terms(len(INPUTS), SPREAD_DEGREE)
+    targets = [t for t in target_names(columns) if np.isfinite(np.asarray(columns[t], float)[rows]).sum() >= 20]
+    coef, spread_coef, trend, metrics = {}, {}, {}, {}
+    for name in targets:
+        y = np.asarray(columns[name], float)[rows]
+        ok = np.isfinite(y)
+        tr, te, fi, va = (idx[ok[idx]] for idx in (train, test, inner_fit, inner_val))
+        best = None
+        for degree in DEGREES:
+            p = n_terms(len(INPUTS), degree)
+            if p >= len(fi):
+                break
+            beta = _ridge(X[fi, :p], y[fi])
+            mse = float(np.mean((X[va, :p] @ beta - y[va]) ** 2))
+            if best is None or mse < best[0]:
+                best = (mse, degree)
+        degree = best[1] if best else 1
+        p = n_terms(len(INPUTS), degree)
+        beta = _ridge(X[tr, :p], y[tr])
+        residual = np.abs(y[tr] - X[tr, :p] @ beta)
+        gamma = _ridge(X[tr, :n_spread], residual)
+        trend_coef = np.polyfit(c[tr], y[tr], TREND_DEGREE)
+        trend_spread = np.polyfit(c[tr], np.abs(y[tr] - np.polyval(trend_coef, c[tr])), SPREAD_DEGREE)
+        coef[name], spread_coef[name] = beta, gamma
+        trend[name] = {"coef": trend_coef, "spread_coef": trend_spread}
+        pred = X[te, :p] @ beta
+        sigma = MAD_TO_STD * np.maximum(X[te, :n_spread] @ gamma, 0.0)
+        inside = np.abs(y[te] - pred) <= SPREAD_Z * sigma
+        trend_pred = np.polyval(trend_coef, c[te])
+        metrics[name] = {"r2": r2_score(y[te], pred), "mae": float(np.mean(np.abs(y[te] - pred))),
+                         "band_coverage": float(inside.mean()), "trend_r2": r2_score(y[te], trend_pred),
+                         "trend_mae": float(np.mean(np.abs(y[te] - trend_pred))), "degree": int(degree),
+                         "n_train": int(len(tr)), "n_test": int(len(te))}
+    trained = {"slope": (float(slope[train].min()), float(slope[train].max())),
+               "roughness": (float(rough[train].min()), float(rough[train].max()))}
+    return MobilityModel(robot_name=robot_name, robot_hash=robot_hash, method=method, ranges=ranges,
+                         trained=trained, window_half_size=float(window_half_size), scales=scales,
+                         targets=targets, powers=powers, coef=coef, spread_coef=spread_coef, trend=trend,
+                         metrics=metrics, info={"n_valid": n_valid, "n_train": int(len(train)),
+                                                "n_test": int(len(test)), "split_seed": int(seed),
+                                                "test_fraction": float(test_fraction)})

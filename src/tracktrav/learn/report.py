@@ -1,0 +1,74 @@
+"""Run summaries: held-out accuracy, Table 1-style stage timings beside the paper's, the machine."""
+
+from __future__ import annotations
+
+import os
+import platform
+
+import numpy as np
+
+#: Table 1 of the paper, mean milliseconds per stage (their machine, ODE, ~4000-polygon meshes).
+PAPER_TIMINGS_MS = {"stabilize": 5.0, "G": 0.6, "O": 0.0003, "A": 0.0008}
+STAGE_LABELS = {"stabilize": "Stabilisation", "articulate": "Articulation", "G": "G", "O": "O", "A": "A",
+                "total": "Total"}
+
+
+def machine() -> dict:
+    """This machine, in words: processor, core count, OS, Python."""
+    return {"processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
+            "platform": platform.platform(), "python": platform.python_version()}
+
+
+def machine_line() -> str:
+    m = machine()
+    return f"{m['processor']}, {m['cpu_count']} cores, {m['platform']}, Python {m['python']}"
+
+
+def timing_table(columns: dict) -> dict:
+    """Mean (and median) ms of each stage over the valid rows: {stage: {"mean_ms", "median_ms", "paper_ms"}}."""
+    valid = np.asarray(columns.get("valid", []), bool)
+    out = {}
+    for stage in STAGE_LABELS:
+        key = f"t_{stage}"
+        if key not in columns:
+            continue
+        values = np.asarray(columns[key], float)[valid]
+        values = values[np.isfinite(values)]
+        out[stage] = {"mean_ms": float(values.mean()) if len(values) else None,
+                      "median_ms": float(np.median(values)) if len(values) else None,
+                      "paper_ms": PAPER_TIMINGS_MS.get(stage)}
+    return out
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    return f"{v:.4g}"
+
+
+def timing_lines(table: dict) -> list[str]:
+    """A Table 1-style text table (stage, this run's mean ms, the paper's)."""
+    lines = [f"{'stage':<14}{'mean ms':>12}{'median ms':>12}{'paper ms':>12}"]
+    for stage, row in table.items():
+        lines.append(f"{STAGE_LABELS[stage]:<14}{_fmt(row['mean_ms']):>12}{_fmt(row['median_ms']):>12}"
+                     f"{_fmt(row['paper_ms']):>12}")
+    return lines
+
+
+def accuracy_lines(metrics: dict) -> list[str]:
+    """Held-out accuracy per target: model R2/MAE, band coverage, trend R2/MAE."""
+    lines = [f"{'target':<22}{'R2':>8}{'MAE':>10}{'band':>7}{'trend R2':>10}{'trend MAE':>11}{'deg':>5}"]
+    for name, m in metrics.items():
+        lines.append(f"{name:<22}{m['r2']:>8.3f}{m['mae']:>10.4g}{m['band_coverage']:>7.2f}"
+                     f"{m['trend_r2']:>10.3f}{m['trend_mae']:>11.4g}{m['degree']:>5d}")
+    return lines
+
+
+def markdown_timing_table(table: dict, machine_text: str) -> str:
+    """The Table 1 comparison as markdown, naming the machine."""
+    rows = ["| stage | this run, mean ms | paper (Table 1), ms |", "|---|---|---|"]
+    for stage in ("stabilize", "G", "O", "A"):
+        if stage in table:
+            rows.append(f"| {STAGE_LABELS[stage]} | {_fmt(table[stage]['mean_ms'])} | "
+                        f"{_fmt(table[stage]['paper_ms'])} |")
+    return "\n".join(rows) + f"\n\nMachine: {machine_text}\n"

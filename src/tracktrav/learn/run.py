@@ -1,0 +1,158 @@
+"""The learning loop end to end: sample -> assess on patches -> dataset -> regression -> report.
+
+`generate` fills (or resumes) a dataset folder; `learn` does that and then fits the models and
+writes ``model.json``, ``summary.json``, ``fig9.png`` and ``timings.md`` beside the dataset.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..options import AssessOptions
+from ..robot.model import RobotModel
+from . import report
+from .dataset import DatasetFolder, Manifest, open_dataset, robot_hash, write_json
+from .engines import make_engine
+from .patches import SAMPLERS, FeatureRanges, check_ranges, sample_specs
+from .regression import MobilityModel, fit_model
+from .samples import SampleTask
+
+DEFAULT_SAMPLES = 5000
+DEFAULT_CHUNK = 100
+
+
+def check_samples(samples) -> int:
+    """The sample count as an int >= 1, or `InputError`."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
+    return int(samples)
+
+
+@dataclass
+class GenerateStats:
+    """What one `generate` call did: samples requested, already there, written now, seconds."""
+
+    requested: int
+    existing: int
+    written: int
+    seconds: float
+
+    @property
+    def samples_per_s(self) -> float:
+        return self.written / self.seconds if self.seconds > 0 else float("nan")
+
+
+def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, method: str = "physics",
+             engine: str = "local", address: str | None = None, workers: int | None = None, seed: int = 0,
+             sampler: str = "sobol", ranges: FeatureRanges | None = None, resolution: float = 0.05,
+             options: AssessOptions | None = None, format: str = "parquet", chunk_size: int = DEFAULT_CHUNK,
+             evaluator: str = "assess",
+             progress: Callable[[int, int], None] | None = None) -> tuple[DatasetFolder, GenerateStats]:
+    """Make sure ``out_dir`` holds samples 0 .. ``samples`` - 1; evaluate only those missing.
+
+    Parameters
+    ----------
+    robot : RobotModel
+    out_dir : path of the dataset folder (created; reopened to resume).
+    samples : number of samples (>= 1).
+    method : ``physics`` or ``quasistatic``. engine : ``local`` or ``ray`` (``address`` for ray).
+    workers : processes / Ray CPUs (default: every core).
+    seed : the run's seed; the same seed gives the same dataset (timing columns aside).
+    sampler : ``sobol``, ``halton`` or ``uniform``. ranges : FeatureRanges (default: the paper's).
+    resolution : m per patch cell. options : AssessOptions. format : ``parquet`` or ``csv``.
+    chunk_size : samples written per chunk (an interruption loses at most the chunks in flight).
+    progress : called with (done, total) after each chunk.
+
+    Raises
+    ------
+    InputError
+        Bad counts or ranges, or a folder holding another dataset (see `open_dataset`).
+    """
+    samples = check_samples(samples)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise InputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    if sampler not in SAMPLERS:
+        raise InputError(f"unknown sampler {sampler!r}; expected one of {', '.join(SAMPLERS)}")
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    ranges = check_ranges(ranges or FeatureRanges(), robot.reach)
+    options = options or AssessOptions()
+    task = SampleTask(robot=robot, method=method, options=options, resolution=float(resolution), evaluator=evaluator)
+    manifest = Manifest(robot_name=robot.name, robot_hash=robot_hash(robot), seed=int(seed), method=method,
+                        sampler=sampler, ranges=ranges, resolution=float(resolution),
+                        options=dataclasses.asdict(options), format=format, evaluator=evaluator)
+    folder = open_dataset(out_dir, manifest)
+    done = folder.done()
+    todo = np.setdiff1d(np.arange(samples), done)
+    existing = samples - len(todo)
+    stats = GenerateStats(samples, existing, 0, 0.0)
+    if progress:
+        progress(existing, samples)
+    if len(todo) == 0:
+        return folder, stats
+    specs = sample_specs(todo, ranges, sampler=sampler, seed=int(seed))
+    chunks = [specs[k:k + chunk_size] for k in range(0, len(specs), chunk_size)]
+    start = time.perf_counter()
+    with make_engine(engine, workers, address) as runner:
+        start = time.perf_counter()
+        for columns in runner.map_chunks(task, chunks):
+            folder.write_chunk(columns)
+            stats.written += len(columns["index"])
+            if progress:
+                progress(existing + stats.written, samples)
+        stats.seconds = time.perf_counter() - start
+    return folder, stats
+
+
+@dataclass
+class LearnResult:
+    """Everything `learn` made."""
+
+    folder: Path
+    stats: GenerateStats
+    model: MobilityModel
+    summary: dict
+    paths: dict
+
+
+def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure: bool = True,
+          test_fraction: float = 0.2, **kwargs) -> LearnResult:
+    """`generate`, then fit the models on the first ``samples`` rows and write the reports.
+
+    Writes into ``out_dir``: ``model.json`` (`MobilityModel`), ``summary.json`` (held-out
+    accuracy, Table 1-style timings beside the paper's, the machine, the run's counts),
+    ``timings.md`` and, with ``figure``, ``fig9.png`` (needs the ``viz`` extra).
+    Keyword arguments go to `generate`.
+    """
+    folder, stats = generate(robot, out_dir, samples, **kwargs)
+    columns = folder.read(limit=check_samples(samples))
+    m = folder.manifest
+    model = fit_model(columns, robot_name=robot.name, robot_hash=m.robot_hash, method=m.method, ranges=m.ranges,
+                      window_half_size=robot.reach, test_fraction=test_fraction, seed=m.seed)
+    model.info.update(seed=m.seed, sampler=m.sampler, samples=int(samples), evaluator=m.evaluator)
+    timings = report.timing_table(columns)
+    summary = {"robot": {"name": robot.name, "hash": m.robot_hash}, "method": m.method, "seed": m.seed,
+               "sampler": m.sampler, "ranges": m.ranges.to_dict(), "samples": int(samples),
+               "valid": int(np.asarray(columns["valid"], bool).sum()),
+               "converged": int(np.asarray(columns["converged"], bool).sum()),
+               "this_run": {"written": stats.written, "existing": stats.existing, "seconds": stats.seconds,
+                            "samples_per_s": stats.samples_per_s},
+               "accuracy": model.metrics, "timings_ms": timings, "machine": report.machine()}
+    out = Path(out_dir)
+    paths = {"model": out / "model.json", "summary": out / "summary.json", "timings": out / "timings.md"}
+    model.save(paths["model"])
+    write_json(paths["summary"], summary)
+    paths["timings"].write_text(report.markdown_timing_table(timings, report.machine_line()))
+    if figure:
+        from ..viz.learn import plot_mobility
+
+        paths["figure"] = out / "fig9.png"
+        plot_mobility(columns, model, paths["figure"])
+    return LearnResult(out, stats, model, summary, paths)

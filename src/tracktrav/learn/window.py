@@ -1,0 +1,146 @@
+"""Terrain features under the robot, for many states at once, from summed-area tables.
+
+For each state the window is the square of cells of `Terrain.patch_window` (centred on the cell
+nearest (x, y), ``2 * ceil(half_size / resolution) + 1`` cells a side). Over its known cells the
+least-squares plane z = a u + b v + c (u, v metres from the window's centre cell) gives the slope
+atan(hypot(a, b)) and aspect atan2(b, a); the roughness is the population std of the heights about
+that plane, exactly as `tracktrav.terrain.features.patch_features` measures a cropped patch. The
+ten moments the fit needs come from summed-area tables built once per terrain, so each state costs
+O(1) whatever the window size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import check_positive
+from ..errors import InputError
+from ..terrain.dem import Terrain
+
+#: A window needs at least this fraction of known cells to be measured.
+MIN_KNOWN_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class WindowFeatures:
+    """Features of the windows under N states; arrays of shape (N,).
+
+    slope : radians; aspect : radians, direction of steepest ascent, like yaw;
+    roughness : metres; heading : yaw - aspect wrapped to [-pi, pi), radians;
+    valid : bool, the window lies inside the terrain and has enough known cells (NaN elsewhere).
+    """
+
+    slope: np.ndarray
+    aspect: np.ndarray
+    roughness: np.ndarray
+    heading: np.ndarray
+    valid: np.ndarray
+
+
+def wrap_angle(a):
+    """Wrap radians to [-pi, pi)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _sat(values: np.ndarray) -> np.ndarray:
+    """Summed-area table with a zero first row and column: sat[i, j] = sum(values[:i, :j])."""
+    out = np.zeros((values.shape[0] + 1, values.shape[1] + 1))
+    np.cumsum(np.cumsum(values, axis=0), axis=1, out=out[1:, 1:])
+    return out
+
+
+class WindowMeasurer:
+    """Summed-area tables of one terrain; call `measure` for batches of states.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    half_size : float
+        Half side of the window, metres (the robot's reach for a mobility model).
+    """
+
+    def __init__(self, terrain: Terrain, half_size: float):
+        if not isinstance(terrain, Terrain):
+            raise InputError(f"terrain must be a Terrain, got {type(terrain).__name__}")
+        self.terrain = terrain
+        self.half = int(np.ceil(check_positive(half_size, "half_size") / terrain.resolution))
+        h = terrain.heights
+        known = np.isfinite(h)
+        # Heights about the mean keep the moments well conditioned on DEMs far above zero.
+        self._z0 = float(np.nanmean(h))
+        z = np.where(known, h - self._z0, 0.0)
+        m = known.astype(float)
+        rows, cols = h.shape
+        j = np.broadcast_to(np.arange(cols, dtype=float), (rows, cols))
+        i = np.broadcast_to(np.arange(rows, dtype=float)[:, None], (rows, cols))
+        self._tables = np.stack([_sat(v) for v in (m, j * m, i * m, j * j * m, i * j * m, i * i * m,
+                                                   z, j * z, i * z, z * z)])
+
+    def measure(self, x, y, yaw) -> WindowFeatures:
+        """Features of the windows centred on the cells nearest (x, y).
+
+        Parameters
+        ----------
+        x, y, yaw : array_like, broadcastable to shape (N,), metres and radians
+
+        Returns
+        -------
+        WindowFeatures with arrays of shape (N,).
+        """
+        x, y, yaw = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, yaw)))
+        x, y, yaw = (v.reshape(-1) for v in (x, y, yaw))
+        t = self.terrain
+        rows, cols = t.shape
+        res, half = t.resolution, self.half
+        with np.errstate(invalid="ignore"):
+            jc = np.rint((x - t.origin[0]) / res)
+            ic = np.rint((y - t.origin[1]) / res)
+        inside = np.isfinite(jc) & np.isfinite(ic) & (jc - half >= 0) & (ic - half >= 0) \
+            & (jc + half < cols) & (ic + half < rows)
+        jc = np.where(inside, jc, half).astype(np.int64)
+        ic = np.where(inside, ic, half).astype(np.int64)
+        i0, i1, j0, j1 = ic - half, ic + half + 1, jc - half, jc + half + 1
+        T = self._tables
+        s = T[:, i1, j1] - T[:, i0, j1] - T[:, i1, j0] + T[:, i0, j0]  # (10, N)
+        n, sj, si, sjj, sij, sii, sz, sjz, siz, szz = s
+        jf, if_ = jc.astype(float), ic.astype(float)
+        # Moments about the window centre, in metres.
+        su = res * (sj - jf * n)
+        sv = res * (si - if_ * n)
+        suu = res * res * (sjj - 2 * jf * sj + jf * jf * n)
+        svv = res * res * (sii - 2 * if_ * si + if_ * if_ * n)
+        suv = res * res * (sij - jf * si - if_ * sj + jf * if_ * n)
+        suz = res * (sjz - jf * sz)
+        svz = res * (siz - if_ * sz)
+        full = (2 * half + 1) ** 2
+        ok = inside & (n >= max(3.0, MIN_KNOWN_FRACTION * full))
+        # Solve [[suu suv su] [suv svv sv] [su sv n]] (a b c) = (suz svz sz) by Cramer's rule.
+        nn = np.where(ok, n, 1.0)
+        A = np.stack([np.stack([suu, suv, su], -1), np.stack([suv, svv, sv], -1), np.stack([su, sv, nn], -1)], -2)
+        A[~ok] = np.eye(3)
+        rhs = np.stack([suz, svz, sz], -1)
+        det = np.linalg.det(A)
+        ok &= np.abs(det) > 1e-12 * np.abs(A).max(axis=(1, 2)) ** 3
+        A[~ok] = np.eye(3)
+        coef = np.linalg.solve(A, rhs[..., None])[..., 0]
+        a, b, c = coef[:, 0], coef[:, 1], coef[:, 2]
+        ss_res = szz - (a * suz + b * svz + c * sz)
+        nan = np.where(ok, 0.0, np.nan)
+        slope = np.arctan(np.hypot(a, b)) + nan
+        aspect = np.arctan2(b, a) + nan
+        roughness = np.sqrt(np.maximum(ss_res, 0.0) / nn) + nan
+        heading = wrap_angle(yaw - aspect)
+        return WindowFeatures(slope, aspect, roughness, heading, ok)
+
+
+def window_features(terrain: Terrain, x, y, yaw, half_size: float) -> WindowFeatures:
+    """Features of the square windows of ``half_size`` metres under states (x, y, yaw).
+
+    See `WindowMeasurer`; build one directly to reuse its tables over many calls.
+    """
+    return WindowMeasurer(terrain, half_size).measure(x, y, yaw)
+
+
+__all__ = ["WindowFeatures", "WindowMeasurer", "window_features", "wrap_angle"]
