@@ -10,8 +10,8 @@ import pytest
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
-from tracktrav.costs import (StabilityResult, angle_stability, angle_stability_kernel, support_polygon,
-                             support_polygon_kernel, tipover_angles)
+from tracktrav.costs import (StabilityResult, angle_stability, angle_stability_cost_kernel, angle_stability_kernel,
+                             support_polygon, support_polygon_kernel, tipover_angles)
 from tracktrav.errors import InputError
 from tracktrav.transforms import rot_x
 
@@ -234,6 +234,25 @@ def test_kernel_is_callable_from_njit_code_and_agrees_with_the_public_function()
         assert (np.isnan(a_out[s]) and np.isnan(ref.A)) or a_out[s] == ref.A
     m = support_polygon_kernel(sets[0], counts[0], np.empty(k_max, np.int64))
     assert m == axes_out[0]
+
+
+@numba.njit(cache=False)
+def _costs_from_njit(contact_sets, counts, coms):
+    out = np.empty(contact_sets.shape[0])
+    for s in range(contact_sets.shape[0]):
+        out[s] = angle_stability_cost_kernel(contact_sets[s, :counts[s]], coms[s])
+    return out
+
+
+def test_short_kernel_gives_a_alone():
+    rng = np.random.default_rng(9)
+    sets = np.column_stack([rng.normal(0, 0.3, (80, 2)), rng.normal(0, 0.05, 80)]).reshape(10, 8, 3)
+    counts = np.array([0, 1, 2, 3, 8, 8, 5, 4, 8, 7])
+    coms = np.column_stack([rng.normal(0, 0.1, (10, 2)), np.full(10, 0.3)])
+    got = _costs_from_njit(sets, counts, coms)
+    for s in range(10):
+        ref = angle_stability(sets[s, :counts[s]], coms[s]).A
+        assert (np.isnan(got[s]) and np.isnan(ref)) or got[s] == ref
 
 
 # ----------------------------------------------------------------------------------- bad input
