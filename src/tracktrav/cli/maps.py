@@ -1,0 +1,149 @@
+"""`tracktrav map` (cost maps over x, y, yaw) and `tracktrav arcs` (ranked candidate arcs)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+from ..errors import InputError, MissingExtraError
+
+
+def _load(terrain_path: Path, robot: str):
+    from ..robot import load_robot
+    from ..terrain import Terrain
+
+    return Terrain.load(terrain_path), load_robot(robot)
+
+
+def _note(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def map_command(
+    terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format tracktrav reads)"),
+    robot: str = typer.Option(..., "--robot", help="preset name or robot .yaml file"),
+    yaws: int = typer.Option(16, help="number of headings, evenly spaced from 0 deg"),
+    stride: int = typer.Option(1, help="terrain cells per map cell"),
+    method: str = typer.Option("quasistatic", help="quasistatic or physics"),
+    workers: int = typer.Option(None, help="parallel workers (default: all cores)"),
+    output: Path = typer.Option(..., "-o", "--output", help="map file to write (.npz); OUT.tif and OUT_<cost>.png "
+                                                               "are written beside it"),
+    restart: bool = typer.Option(False, "--restart", help="discard the checkpoint of an earlier, interrupted run"),
+    png: bool = typer.Option(True, "--png/--no-png", help="write a heat map PNG per cost (worst over yaw)"),
+    tif: bool = typer.Option(True, "--tif/--no-tif", help="write GeoTIFF bands when rasterio is installed"),
+):
+    """Cost map over (x, y, yaw): every cell centre at the stride, every yaw; resumable for physics."""
+    from ..maps import Checkpoint, cost_map
+
+    if output.suffix.lower() != ".npz":
+        raise InputError(f"output {output} must be a .npz file (OUT.tif and PNGs are written beside it)")
+    if not output.parent.exists():
+        raise InputError(f"output folder {output.parent} does not exist")
+    t, r = _load(terrain, robot)
+    checkpoint = Checkpoint.beside(output) if method == "physics" else None
+    if checkpoint is not None and restart:
+        checkpoint.remove()
+    if checkpoint is not None and checkpoint.exists():
+        _note(f"resuming from checkpoint {checkpoint.path}")
+    start = time.perf_counter()
+    try:
+        cm = cost_map(t, r, yaws=yaws, stride=stride, method=method, progress=True, workers=workers,
+                      checkpoint=checkpoint)
+    except KeyboardInterrupt:
+        if checkpoint is not None and checkpoint.exists():
+            _note(f"finished rows are saved in {checkpoint.path}: rerun the same command to resume")
+        raise
+    seconds = time.perf_counter() - start
+    cm.save(output)
+    rows, cols = cm.shape
+    n_fit = int(cm.fits.sum()) * cm.n_yaw
+    valid = int(cm.valid.sum())
+    unstable = int((cm.valid & (cm.layers["A"] > 1)).sum())
+    typer.echo(f"wrote {output}: {rows} x {cols} cells at {cm.resolution:g} m x {cm.n_yaw} yaws ({r.name}, "
+               f"{method}); {n_fit} states assessed in {seconds:.1f} s, {valid} valid "
+               f"({100 * valid / max(n_fit, 1):.1f}%), {unstable} unstable (A > 1)")
+    if tif:
+        tif_path = output.with_suffix(".tif")
+        try:
+            cm.save(tif_path)
+            typer.echo(f"wrote {tif_path}")
+        except MissingExtraError as exc:
+            _note(f"GeoTIFF skipped: {exc}")
+    if png:
+        try:
+            from ..viz.maps import costmap_pngs
+
+            for p in costmap_pngs(cm, output.with_suffix("")):
+                typer.echo(f"wrote {p}")
+        except MissingExtraError as exc:
+            _note(f"PNG heat maps skipped: {exc}")
+    if checkpoint is not None:
+        checkpoint.remove()
+
+
+def _fmt(v, digits=3) -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{digits}f}"
+
+
+def arcs_command(
+    terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format tracktrav reads)"),
+    robot: str = typer.Option(..., "--robot", help="preset name or robot .yaml file"),
+    x: float = typer.Option(..., "--x", help="start x, m"),
+    y: float = typer.Option(..., "--y", help="start y, m"),
+    yaw_deg: float = typer.Option(..., "--yaw", help="start heading, degrees"),
+    arcs: int = typer.Option(9, "--arcs", help="number of arcs"),
+    length: float = typer.Option(2.0, help="arc length, m"),
+    curvature: tuple[float, float] = typer.Option((-1.0, 1.0), help="curvature range KMIN KMAX, 1/m "
+                                                                     "(positive turns left)"),
+    step: float = typer.Option(0.1, help="sampling step along each arc, m"),
+    method: str = typer.Option("quasistatic", help="quasistatic or physics"),
+    workers: int = typer.Option(None, help="parallel workers (default: all cores)"),
+    as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
+    png: Path = typer.Option(None, "--png", help="draw the fan over the shaded terrain to this PNG"),
+):
+    """Evaluate a fan of constant-curvature arcs from a start and rank them (1 = best)."""
+    from ..maps import candidate_arcs
+
+    if png is not None and png.suffix.lower() != ".png":
+        raise InputError(f"--png {png} must be a .png file")
+    t, r = _load(terrain, robot)
+    fan = candidate_arcs(t, r, x, y, math.radians(yaw_deg), arcs=arcs, length=length, curvature=curvature,
+                         step=step, method=method, workers=workers)
+    if png is not None:
+        from ..viz.maps import arcs_png
+
+        arcs_png(t, fan, png)
+    d = fan.to_dict()
+    if as_json:
+        if png is not None:
+            d["png"] = str(png)
+        sys.stdout.write(json.dumps(d) + "\n")
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    console.print(f"{r.name}, {method}: {fan.n_arcs} arcs of {length:g} m from (x={x:g}, y={y:g}, "
+                  f"yaw={yaw_deg:g} deg), {len(fan.s)} states each; score = worst C = max(G/{fan.cost_scales.G:g} m, "
+                  f"O/{fan.cost_scales.O:g}, A/{fan.cost_scales.A:g}) along the arc")
+    table = Table("rank", "arc", "curv 1/m", "G max m", "G mean m", "O max", "O mean", "A max", "A mean",
+                  "unstable", "invalid", "score")
+    for a in d["arcs"]:
+        table.add_row(str(a["rank"]), str(a["index"]), f"{a['curvature']:+.3f}", _fmt(a["G_max"]),
+                      _fmt(a["G_mean"]), _fmt(a["O_max"], 4), _fmt(a["O_mean"], 4), _fmt(a["A_max"]),
+                      _fmt(a["A_mean"]), "yes" if a["any_unstable"] else "no",
+                      "yes" if a["any_invalid"] else "no", _fmt(a["score"]))
+    console.print(table)
+    if png is not None:
+        console.print(f"wrote {png}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the top-level ``map`` and ``arcs`` commands to ``app``."""
+    app.command("map")(map_command)
+    app.command("arcs")(arcs_command)

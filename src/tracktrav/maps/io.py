@@ -1,0 +1,113 @@
+"""Cost map files: `.npz` (every layer; read back by `load_costmap`) and GeoTIFF bands (io extra).
+
+The `.npz` keys: ``format`` ("tracktrav-costmap-1"), ``yaws`` (n_yaw,) rad, ``resolution`` m,
+``origin`` (2,) m, ``stride``, ``method``, ``robot``, ``flipper_names``, ``cost_scales`` (G, O, A),
+``reasons`` (JSON list), every per-yaw layer by name (n_yaw, rows, cols) (``z``, ``roll``, ``pitch``,
+``G``, ``O``, ``A``, ``flipper_<name>``), ``valid`` and ``reason_code`` (n_yaw, rows, cols),
+``fits`` (rows, cols), and the summaries over yaw (``worst_G``, ``best_yaw``, ...) (rows, cols).
+Row i of every array runs along +y, column j along +x, as in the terrain `.npz`.
+
+The GeoTIFF has one float32 band per summary, then one per (layer, yaw) named ``G@yaw=22.5deg``,
+north up (rows flipped), NaN as nodata, and no CRS (the DEM's frame is local).
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, require
+
+FORMAT = "tracktrav-costmap-1"
+
+
+def save_costmap(costmap, path) -> Path:
+    """Write ``costmap`` to ``path`` by suffix: `.npz` or `.tif`/`.tiff` (needs rasterio, the io extra)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        write_npz(costmap, path)
+    elif suffix in (".tif", ".tiff"):
+        write_geotiff(costmap, path)
+    else:
+        raise InputError(f"cannot write a cost map to {path}: unsupported format {suffix or '(none)'}; "
+                         f"expected .npz or .tif")
+    return path
+
+
+def write_npz(costmap, path: Path) -> None:
+    """Write every layer, the geometry and the summaries to a compressed `.npz`."""
+    arrays = {
+        "format": np.asarray(FORMAT), "yaws": costmap.yaws, "resolution": np.float64(costmap.resolution),
+        "origin": costmap.origin, "stride": np.int64(costmap.stride), "method": np.asarray(costmap.method),
+        "robot": np.asarray(costmap.robot), "flipper_names": np.asarray(costmap.flipper_names, dtype=str),
+        "cost_scales": np.asarray(costmap.cost_scales.as_tuple()), "reasons": np.asarray(json.dumps(costmap.reasons)),
+        "valid": costmap.valid, "reason_code": costmap.reason_code, "fits": costmap.fits,
+    }
+    arrays.update(costmap.layers)
+    arrays.update(costmap.summary)
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)
+
+
+def load_costmap(path):
+    """Read a cost map `.npz` written by `save_costmap`; problems are `InputError` naming the file."""
+    from .costmap import CostMap, POSE_LAYERS, COST_LAYERS, flipper_layer
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"cost map file {path} does not exist")
+    if path.suffix.lower() != ".npz":
+        raise InputError(f"cost map file {path}: unsupported format {path.suffix or '(none)'}; expected .npz")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if "format" not in data.files or str(data["format"]) != FORMAT:
+                raise InputError(f"{path} is not a tracktrav cost map (expected key format = {FORMAT!r})")
+            flippers = tuple(str(n) for n in data["flipper_names"])
+            names = POSE_LAYERS + COST_LAYERS + tuple(flipper_layer(n) for n in flippers)
+            missing = [n for n in names + ("valid", "reason_code", "fits") if n not in data.files]
+            if missing:
+                raise InputError(f"{path}: cost map is missing key(s) {', '.join(missing)}")
+            return CostMap(yaws=data["yaws"], resolution=float(data["resolution"]), origin=data["origin"],
+                           stride=int(data["stride"]), method=str(data["method"]), robot=str(data["robot"]),
+                           flipper_names=flippers, layers={n: np.array(data[n], dtype=float) for n in names},
+                           valid=data["valid"].astype(bool), reason_code=data["reason_code"].astype(np.int16),
+                           reasons=tuple(json.loads(str(data["reasons"]))), fits=data["fits"].astype(bool),
+                           cost_scales=tuple(float(v) for v in data["cost_scales"]))
+    except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{path} is not a readable cost map .npz ({exc})") from None
+
+
+def geotiff_bands(costmap) -> list[tuple[str, np.ndarray]]:
+    """(name, (rows, cols) array) of every GeoTIFF band, in band order."""
+    bands = [(name, values) for name, values in costmap.summary.items()]
+    for name in costmap.layer_names + ("valid",):
+        values = costmap[name]
+        for k, yaw in enumerate(costmap.yaws):
+            bands.append((f"{name}@yaw={np.degrees(yaw):g}deg", values[k]))
+    return bands
+
+
+def write_geotiff(costmap, path: Path) -> None:
+    """Write the summaries and per-yaw layers as float32 bands of one GeoTIFF (needs rasterio)."""
+    rasterio = require("rasterio", "io")
+
+    rows, cols = costmap.shape
+    res = costmap.resolution
+    west = costmap.origin[0] - res / 2
+    north = costmap.origin[1] + (rows - 1) * res + res / 2
+    bands = geotiff_bands(costmap)
+    profile = dict(driver="GTiff", width=cols, height=rows, count=len(bands), dtype="float32",
+                   transform=rasterio.Affine(res, 0.0, west, 0.0, -res, north), nodata=float("nan"), compress="deflate")
+    with rasterio.open(path, "w", **profile) as dst:
+        for i, (name, values) in enumerate(bands, start=1):
+            dst.write(np.asarray(values, dtype=np.float32)[::-1], i)
+            dst.set_band_description(i, name)
+        dst.update_tags(method=costmap.method, robot=costmap.robot, stride=str(costmap.stride),
+                        yaws_deg=",".join(f"{np.degrees(y):g}" for y in costmap.yaws),
+                        cost_scales=",".join(f"{v:g}" for v in costmap.cost_scales.as_tuple()))

@@ -1,0 +1,170 @@
+"""Pictures of cost maps (a heat map per layer) and of candidate arcs over the shaded terrain.
+
+Uses matplotlib's object API with the Agg canvas (no pyplot, no global backend state).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, require
+
+COST_LABELS = {
+    "G": "G, ground clearance (m)",
+    "O": "O, orientation cost",
+    "A": "A, angle stability cost (> 1: tips over)",
+    "C": "C, combined cost (> 1: past a limit)",
+}
+
+
+def _figure(size=(7.0, 6.0)):
+    require("matplotlib", "viz")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, dpi=110)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _label(name: str) -> str:
+    if name.startswith("worst_"):
+        return f"worst over yaw of {COST_LABELS.get(name[6:], name[6:])}"
+    if name == "best_yaw":
+        return "best yaw (deg), by the combined cost C"
+    if name == "best_C":
+        return f"best over yaw of {COST_LABELS['C']}"
+    return COST_LABELS.get(name, name)
+
+
+def costmap_png(costmap, name: str, path, *, yaw_index: int | None = None, title: str | None = None) -> Path:
+    """Write a heat map of one layer of ``costmap`` to ``path`` (PNG).
+
+    Parameters
+    ----------
+    costmap : `CostMap`.
+    name : a summary (``"worst_A"``, ``"best_yaw"``, ...) or a per-yaw layer (``"G"``, then
+        ``yaw_index`` picks the yaw).
+    path : PNG file to write.
+    """
+    import matplotlib
+
+    values = np.asarray(costmap[name], dtype=float)
+    label = _label(name)
+    if values.ndim == 3:
+        if yaw_index is None:
+            raise InputError(f"layer {name} has one map per yaw: give yaw_index in [0, {costmap.n_yaw - 1}]")
+        values = values[yaw_index]
+        label = f"{label} at yaw {np.degrees(costmap.yaws[yaw_index]):g} deg"
+    cmap = "viridis"
+    vmin = vmax = None
+    if name == "best_yaw":
+        values, cmap, vmin, vmax = np.degrees(values), "twilight", 0.0, 360.0
+    elif name.endswith("A") or name.endswith("C"):
+        cmap = "magma"
+    cmap = matplotlib.colormaps[cmap].copy()
+    cmap.set_bad("0.75")
+    rows, cols = costmap.shape
+    r = costmap.resolution
+    extent = (costmap.origin[0] - r / 2, costmap.origin[0] + (cols - 0.5) * r,
+              costmap.origin[1] - r / 2, costmap.origin[1] + (rows - 0.5) * r)
+    fig = _figure()
+    ax = fig.add_subplot()
+    image = ax.imshow(np.ma.masked_invalid(values), origin="lower", extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
+                      interpolation="nearest")
+    fig.colorbar(image, ax=ax, label=label, shrink=0.85)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    ax.set_title(title or f"{costmap.robot}, {costmap.method}, {costmap.n_yaw} yaws, grey: invalid or no fit",
+                 fontsize=9)
+    fig.savefig(path)
+    return Path(path)
+
+
+def costmap_pngs(costmap, stem) -> list[Path]:
+    """One heat map per cost, worst over yaw: ``<stem>_G.png``, ``<stem>_O.png``, ``<stem>_A.png``."""
+    stem = Path(stem)
+    return [costmap_png(costmap, f"worst_{c}", stem.with_name(f"{stem.name}_{c}.png")) for c in ("G", "O", "A")]
+
+
+def _hillshade(terrain):
+    from matplotlib.colors import LightSource
+
+    h = np.asarray(terrain.heights, dtype=float)
+    known = np.isfinite(h)
+    filled = np.where(known, h, np.nanmean(h))
+    # hillshade expects row 0 at the top; our row 0 is at the bottom (y_min), so flip in and out
+    shade = LightSource(azdeg=315, altdeg=45).hillshade(filled[::-1], vert_exag=1.0, dx=terrain.resolution,
+                                                        dy=terrain.resolution)[::-1]
+    return np.ma.masked_where(~known, shade)
+
+
+def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -> Path:
+    """Draw the fan of arcs over the shaded terrain, each state coloured by ``cost``.
+
+    Parameters
+    ----------
+    terrain : `Terrain`. fan : `ArcFan`.
+    path : PNG file to write.
+    cost : ``"C"`` (combined, default), ``"G"``, ``"O"`` or ``"A"``.
+
+    Invalid states are drawn as red crosses; each arc's end carries its rank (1 = best); the best
+    arc is drawn thicker.
+    """
+    import matplotlib
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
+    if cost not in ("C", "G", "O", "A"):
+        raise InputError(f"cost must be one of C, G, O, A, got {cost!r}")
+    values = getattr(fan, cost)
+    fig = _figure((7.5, 6.5))
+    ax = fig.add_subplot()
+    x_min, x_max, y_min, y_max = terrain.bounds
+    pts = np.concatenate([fan.states[..., :2].reshape(-1, 2), fan.start[None, :2]])
+    pad = 0.6
+    view = (max(x_min, pts[:, 0].min() - pad), min(x_max, pts[:, 0].max() + pad),
+            max(y_min, pts[:, 1].min() - pad), min(y_max, pts[:, 1].max() + pad))
+    r = terrain.resolution
+    extent = (x_min - r / 2, x_max + r / 2, y_min - r / 2, y_max + r / 2)
+    grey = matplotlib.colormaps["gray"].copy()
+    grey.set_bad("#f2d0d0")
+    ax.imshow(_hillshade(terrain), origin="lower", extent=extent, cmap=grey, vmin=0, vmax=1,
+              interpolation="bilinear")
+    finite = values[np.isfinite(values)]
+    vmax = max(1.0, float(finite.max())) if cost in ("A", "C") and finite.size else (
+        float(finite.max()) if finite.size and finite.max() > 0 else 1.0)
+    norm = Normalize(0.0, vmax)
+    cmap = matplotlib.colormaps["turbo"]
+    best = int(fan.order[0])
+    rank = fan.rank
+    for i in range(fan.n_arcs):
+        xy = np.concatenate([fan.start[None, :2], fan.states[i, :, :2]])
+        segs = np.stack([xy[:-1], xy[1:]], axis=1)
+        seg_values = np.asarray(values[i], dtype=float)
+        lc = LineCollection(segs, cmap=cmap, norm=norm, linewidths=4.5 if i == best else 2.2, zorder=3)
+        lc.set_array(np.ma.masked_invalid(seg_values))
+        ax.add_collection(lc)
+        bad = ~fan.valid[i]
+        if bad.any():
+            ax.plot(fan.states[i, bad, 0], fan.states[i, bad, 1], "x", color="red", ms=6, mew=1.5, zorder=4)
+        end = fan.states[i, -1]
+        ax.annotate(str(rank[i]), (end[0], end[1]), xytext=(4, 4), textcoords="offset points", fontsize=8,
+                    color="black", weight="bold" if i == best else "normal", zorder=5,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+    ax.annotate("", xy=(fan.start[0] + 0.3 * np.cos(fan.start[2]), fan.start[1] + 0.3 * np.sin(fan.start[2])),
+                xytext=(fan.start[0], fan.start[1]), arrowprops=dict(arrowstyle="->", color="black", lw=2), zorder=6)
+    sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=ax, label=COST_LABELS[cost], shrink=0.85)
+    ax.set_xlim(view[0], view[1])
+    ax.set_ylim(view[2], view[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"{fan.robot}, {fan.method}: {fan.n_arcs} arcs, labels = rank (1 best), "
+                 f"x = invalid", fontsize=9)
+    fig.savefig(path)
+    return Path(path)
