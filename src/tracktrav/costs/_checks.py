@@ -22,8 +22,8 @@ def check_points3(points, name: str, *, allow_empty: bool = True) -> np.ndarray:
         raise InputError(f"{name} must have shape (P, 3) of (x, y, z) rows in metres, got shape {arr.shape}")
     if arr.shape[0] == 0 and not allow_empty:
         raise InputError(f"{name} must hold at least one point, got shape {arr.shape}")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
+    if not np.isfinite(arr).all():  # (the row-wise test is slow: only on failure)
+        bad = ~np.isfinite(arr).all(axis=1)
         raise InputError(f"{name} must be finite, got NaN or inf in row {int(np.flatnonzero(bad)[0])}")
     return np.ascontiguousarray(arr)
 

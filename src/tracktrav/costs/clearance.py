@@ -7,7 +7,9 @@ R are uniform samples of the robot base's surfaces that face the terrain (world 
 robot. The search uses the grid: for each sample it starts at the cell nearest in (x, y) and
 visits square rings of cells around it, stopping as soon as a ring's smallest possible horizontal
 distance exceeds the best distance found so far, which makes the result exact. A sample whose best
-distance already falls at or below the running supremum is left early (it cannot raise it).
+distance already falls at or below the running supremum is left early (it cannot raise it), and
+the sample whose nearest cell is farthest is searched first so that most samples are skipped
+outright (their nearest cell is already no farther than the supremum).
 
 Because M_vic holds cell centres, a sample at height h above flat ground gives sqrt(h^2 + d^2),
 with d its horizontal distance to the nearest cell centre (d <= resolution / sqrt(2)).
@@ -22,6 +24,7 @@ import numpy as np
 
 from .._checks import check_positive
 from ..errors import InputError
+from ..terrain.dem import Terrain
 from ._checks import check_points3
 
 
@@ -38,11 +41,84 @@ def _closer(h, dx, dy2, pz, r_max2, best2):
     return d2 if d2 < best2 else best2
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _nearest_cell(px, py, origin_x, origin_y, inv, rows, cols):
+    """(row, col) of the cell whose centre is nearest (x, y) horizontally, and the offset in cells."""
+    fx = (px - origin_x) * inv
+    fy = (py - origin_y) * inv
+    jc = int(min(max(math.floor(fx + 0.5), 0.0), cols - 1.0))
+    ic = int(min(max(math.floor(fy + 0.5), 0.0), rows - 1.0))
+    return ic, jc, max(abs(fx - jc), abs(fy - ic))
+
+
+@numba.njit(cache=True, nogil=True)
+def _min_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, stop2):
+    """Squared distance from (px, py, pz) to the nearest finite cell centre within the radius.
+
+    Visits square rings of cells around the nearest cell and stops when a ring's smallest possible
+    horizontal distance reaches the best so far (exact), or as soon as the best is <= ``stop2``
+    (the caller only needs to know it cannot raise the supremum). inf if no finite cell qualifies.
+    """
+    rows, cols = heights.shape
+    ic, jc, e = _nearest_cell(px, py, origin_x, origin_y, 1.0 / resolution, rows, cols)
+    # every cell of ring k is at least (k - e) cells away horizontally
+    k_last = max(max(ic, rows - 1 - ic), max(jc, cols - 1 - jc))
+    best2 = np.inf
+    for k in range(k_last + 1):
+        lower = (k - e) * resolution
+        if lower > 0.0:
+            lower2 = lower * lower
+            if lower2 >= best2 or lower2 > r_max2:
+                break
+        i_lo = max(ic - k, 0)
+        i_hi = min(ic + k, rows - 1)
+        j_lo = max(jc - k, 0)
+        j_hi = min(jc + k, cols - 1)
+        for i in range(i_lo, i_hi + 1):
+            dy = origin_y + i * resolution - py
+            dy2 = dy * dy
+            if dy2 >= best2 or dy2 > r_max2:
+                continue
+            if i == ic - k or i == ic + k:  # a full row of the ring
+                for j in range(j_lo, j_hi + 1):
+                    best2 = _closer(heights[i, j], origin_x + j * resolution - px, dy2, pz, r_max2, best2)
+            else:  # only the ring's two side cells
+                if jc - k >= 0:
+                    j = jc - k
+                    best2 = _closer(heights[i, j], origin_x + j * resolution - px, dy2, pz, r_max2, best2)
+                if jc + k <= cols - 1:
+                    j = jc + k
+                    best2 = _closer(heights[i, j], origin_x + j * resolution - px, dy2, pz, r_max2, best2)
+        if best2 <= stop2:
+            break
+    return best2
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _upper_bound2(px, py, pz, heights, origin_x, origin_y, resolution, inv, r_max2):
+    """Squared distance to the horizontally nearest cell: an upper bound of the point's minimum (inf if unusable)."""
+    rows, cols = heights.shape
+    ic, jc, _ = _nearest_cell(px, py, origin_x, origin_y, inv, rows, cols)
+    h = heights[ic, jc]
+    if math.isnan(h):
+        return np.inf
+    dx = origin_x + jc * resolution - px
+    dy = origin_y + ic * resolution - py
+    dh2 = dx * dx + dy * dy
+    if dh2 > r_max2:
+        return np.inf
+    dz = h - pz
+    return dh2 + dz * dz
+
+
 @numba.njit(cache=True, nogil=True)
 def directed_hausdorff_grid(points, heights, origin_x, origin_y, resolution, max_radius=np.inf):
     """Directed Hausdorff distance from ``points`` to the finite cell centres of a grid (numba kernel).
 
-    Callable from Python and from other ``numba.njit`` code (serial; no allocation).
+    Callable from Python and from other ``numba.njit`` code (serial; no allocation). Two passes:
+    the sample whose nearest cell is farthest is searched exactly first, giving a supremum that
+    lets every sample whose nearest cell is no farther be skipped; the rest are searched with
+    early exit.
 
     Parameters
     ----------
@@ -68,48 +144,27 @@ def directed_hausdorff_grid(points, heights, origin_x, origin_y, resolution, max
         return np.nan
     inv = 1.0 / resolution
     r_max2 = max_radius * max_radius
-    sup2 = -1.0
+    # pass 1: the sample with the farthest nearest cell
+    first = 0
+    first_bound = -1.0
     for p in range(n_points):
-        px = points[p, 0]
-        py = points[p, 1]
-        pz = points[p, 2]
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
             return np.nan
-        fx = (px - origin_x) * inv
-        fy = (py - origin_y) * inv
-        jc = int(min(max(math.floor(fx + 0.5), 0.0), cols - 1.0))
-        ic = int(min(max(math.floor(fy + 0.5), 0.0), rows - 1.0))
-        # every cell of ring k is at least (k - e) cells away horizontally
-        e = max(abs(fx - jc), abs(fy - ic))
-        k_last = max(max(ic, rows - 1 - ic), max(jc, cols - 1 - jc))
-        best2 = np.inf
-        for k in range(k_last + 1):
-            lower = (k - e) * resolution
-            if lower > 0.0:
-                lower2 = lower * lower
-                if lower2 >= best2 or lower2 > r_max2:
-                    break
-            i_lo = max(ic - k, 0)
-            i_hi = min(ic + k, rows - 1)
-            j_lo = max(jc - k, 0)
-            j_hi = min(jc + k, cols - 1)
-            for i in range(i_lo, i_hi + 1):
-                dy = origin_y + i * resolution - py
-                dy2 = dy * dy
-                if dy2 >= best2 or dy2 > r_max2:
-                    continue
-                if i == ic - k or i == ic + k:  # a full row of the ring
-                    for j in range(j_lo, j_hi + 1):
-                        best2 = _closer(heights[i, j], origin_x + j * resolution - px, dy2, pz, r_max2, best2)
-                else:  # only the ring's two side cells
-                    if jc - k >= 0:
-                        j = jc - k
-                        best2 = _closer(heights[i, j], origin_x + j * resolution - px, dy2, pz, r_max2, best2)
-                    if jc + k <= cols - 1:
-                        j = jc + k
-                        best2 = _closer(heights[i, j], origin_x + j * resolution - px, dy2, pz, r_max2, best2)
-            if best2 <= sup2:
-                break  # this sample cannot raise the supremum
+        u2 = _upper_bound2(px, py, pz, heights, origin_x, origin_y, resolution, inv, r_max2)
+        if u2 > first_bound:
+            first_bound = u2
+            first = p
+    sup2 = _min_dist2(points[first, 0], points[first, 1], points[first, 2], heights, origin_x, origin_y,
+                      resolution, r_max2, -1.0)
+    if sup2 == np.inf:
+        return np.nan
+    # pass 2: only samples whose nearest cell is farther than the supremum can raise it
+    for p in range(n_points):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        if _upper_bound2(px, py, pz, heights, origin_x, origin_y, resolution, inv, r_max2) <= sup2:
+            continue
+        best2 = _min_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, sup2)
         if best2 == np.inf:
             return np.nan
         if best2 > sup2:
@@ -142,8 +197,6 @@ def ground_clearance(points, terrain, *, max_radius=None) -> float:
         If ``points`` is not a non-empty (P, 3) array of finite numbers, ``terrain`` is not a
         `Terrain` or ``max_radius`` is not a positive number.
     """
-    from ..terrain.dem import Terrain
-
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a tracktrav Terrain, got {type(terrain).__name__}")
     pts = check_points3(points, "points", allow_empty=False)

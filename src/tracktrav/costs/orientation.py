@@ -9,6 +9,8 @@ right angle with equal weights, and even in every angle.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -43,20 +45,24 @@ def check_weights(weights) -> tuple[float, float, float]:
     """
     if all(hasattr(weights, a) for a in ("roll", "pitch", "yaw")):
         weights = (weights.roll, weights.pitch, weights.yaw)
+    if isinstance(weights, (str, bytes)):
+        raise InputError(f"weights must be three numbers (o_r, o_p, o_y), got {weights!r}")
     try:
-        arr = np.asarray(weights, dtype=np.float64)
+        values = tuple(float(w) for w in weights)
     except (TypeError, ValueError):
         raise InputError(f"weights must be three numbers (o_r, o_p, o_y), got {weights!r}") from None
-    if arr.shape != (3,):
-        got = arr.shape[0] if arr.ndim == 1 else f"shape {arr.shape}"
-        raise InputError(f"weights must be three numbers (o_r, o_p, o_y), got {got}")
-    if not np.isfinite(arr).all():
-        raise InputError(f"weights must be finite, got {tuple(arr.tolist())}")
-    if (arr < 0).any():
-        raise InputError(f"weights must be >= 0 (o_r, o_p, o_y), got {tuple(arr.tolist())}")
-    if arr.sum() <= 0:
-        raise InputError(f"weights must have a positive sum (at least one angle must count), got {tuple(arr.tolist())}")
-    return float(arr[0]), float(arr[1]), float(arr[2])
+    if len(values) != 3:
+        raise InputError(f"weights must be three numbers (o_r, o_p, o_y), got {len(values)}")
+    if not all(math.isfinite(w) for w in values):
+        raise InputError(f"weights must be finite, got {values}")
+    if any(w < 0 for w in values):
+        raise InputError(f"weights must be >= 0 (o_r, o_p, o_y), got {values}")
+    if sum(values) <= 0:
+        raise InputError(f"weights must have a positive sum (at least one angle must count), got {values}")
+    return values
+
+
+_SCALARS = (float, int, np.float64, np.float32)
 
 
 def _check_angle(value, name: str) -> np.ndarray:
@@ -91,6 +97,8 @@ def orientation_cost(roll, pitch, dyaw, weights=(1.0, 1.0, 1.0)):
         If an angle is not numeric, the angles do not broadcast, or the weights are invalid.
     """
     o_r, o_p, o_y = check_weights(weights)
+    if type(roll) in _SCALARS and type(pitch) in _SCALARS and type(dyaw) in _SCALARS:  # one state: no arrays
+        return float(orientation_cost_kernel(float(roll), float(pitch), float(dyaw), o_r, o_p, o_y))
     r, p, y = _check_angle(roll, "roll"), _check_angle(pitch, "pitch"), _check_angle(dyaw, "dyaw")
     try:
         np.broadcast_shapes(r.shape, p.shape, y.shape)
