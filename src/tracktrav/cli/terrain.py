@@ -49,3 +49,185 @@ def make(
     terrain.save(output)
     rows, cols = terrain.shape
     typer.echo(f"wrote {output}: {kind}, {rows} x {cols} cells at {terrain.resolution:g} m")
+
+
+# ------------------------------------------------------------------ import / show (terrain.io)
+def _numbers(text: str | None, name: str, counts: tuple[int, ...]) -> list[float] | None:
+    """Parse 'a,b,c' into floats, checking how many there are; None stays None."""
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    try:
+        vals = [float(t) for t in text.replace(" ", ",").split(",") if t]
+    except ValueError:
+        raise InputError(f"{name} must be comma-separated numbers, got {text!r}") from None
+    if len(vals) not in counts:
+        raise InputError(f"{name} needs {' or '.join(map(str, counts))} comma-separated numbers, got {len(vals)} ({text!r})")
+    return vals
+
+
+def _tiling(text: str) -> tuple[int, int]:
+    from ..errors import InputError
+
+    parts = text.lower().split("x")
+    try:
+        nx, ny = (int(p) for p in parts)
+    except ValueError:
+        raise InputError(f"--tile must look like 3x3 (tiles along x, along y), got {text!r}") from None
+    if nx < 1 or ny < 1:
+        raise InputError(f"--tile must be at least 1x1, got {text!r}")
+    return nx, ny
+
+
+@app.command("import")
+def import_(
+    source: Path = typer.Argument(..., help="point cloud (.pcd .ply .las .laz .xyz .csv .npz), mesh (.obj .stl .ply "
+                                            ".dae), or DEM (.tif .png .npz)"),
+    output: Path = typer.Option(..., "-o", "--output", help="DEM file to write (.npz keeps counts/filled layers; .tif)"),
+    resolution: float = typer.Option(0.05, "-r", "--resolution", help="cell size, m (PNG: metres per pixel)"),
+    transform: str = typer.Option(None, help="cloud: rigid sensor-to-terrain transform: 12/16 numbers (row-major "
+                                             "3x4/4x4) or a YAML/JSON file"),
+    transform_key: str = typer.Option(None, "--key", help="key of the matrix in the --transform file "
+                                                          "(e.g. T_base_link__os_sensor)"),
+    poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp"),
+    stamp: float = typer.Option(None, help="time of the scan, s (with --poses)"),
+    max_gap: float = typer.Option(None, help="largest accepted time to the nearest pose, s"),
+    crop: str = typer.Option(None, help="cloud: keep x_min,x_max,y_min,y_max[,z_min,z_max] (m, after the transform)"),
+    min_range: float = typer.Option(0.0, help="cloud: drop points nearer the sensor than this, m (the robot's body)"),
+    max_range: float = typer.Option(None, help="cloud: drop points farther from the sensor than this, m"),
+    statistic: str = typer.Option("max", help="cloud: per-cell height: max, mean, median, min or a percentile pNN"),
+    outliers: str = typer.Option(None, help="cloud: statistical outlier removal 'neighbors,std_ratio', e.g. 8,2"),
+    max_hole: float = typer.Option(0.0, help="fill unknown regions up to this width, m (0: none; wider stay unknown)"),
+    min_points: int = typer.Option(1, help="cloud: cells with fewer points are unknown"),
+    method: str = typer.Option("bin", help="cloud: bin (binning) or svm (one-class SVM surface, the paper's)"),
+    svm_nu: float = typer.Option(0.05, help="svm: slack nu in (0, 1]"),
+    svm_sigma: float = typer.Option(0.1, help="svm: Gaussian kernel width, m"),
+    svm_surface: str = typer.Option("mid", help="svm: mid (middle of the level-set shell) or top"),
+    svm_max_points: int = typer.Option(3000, help="svm: points fitted (random subsample)"),
+    seed: int = typer.Option(0, help="svm: subsample seed"),
+    tile: str = typer.Option("1x1", help="mesh: repeat the tile NXxNY times, e.g. 3x3"),
+    pitch: float = typer.Option(None, help="mesh: tile spacing, m (default: the tile's footprint)"),
+    height_range: str = typer.Option(None, help="PNG heightmap: z_min,z_max of black and white, m"),
+    png: Path = typer.Option(None, "--png", help="also write a shaded-relief PNG here"),
+):
+    """Turn a point cloud, mesh or raster into a DEM (heights + per-cell counts + fill mask)."""
+    import numpy as np
+
+    from ..errors import InputError
+    from ..terrain.io import save_terrain
+    from ..terrain.io.importer import import_terrain, source_kind
+    from ..terrain.io.transforms import pose_at_stamp, transform_from_text
+
+    if resolution <= 0:
+        raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
+    out_suffix = output.suffix.lower()
+    if out_suffix not in (".npz", ".tif", ".tiff"):
+        raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
+    kind = source_kind(source)
+    matrix = None
+    if transform is not None and poses is not None:
+        raise InputError("give either --transform or --poses, not both")
+    if transform_key is not None and transform is None:
+        raise InputError("--key names a matrix in a --transform file; give --transform FILE too")
+    if transform is not None:
+        matrix = transform_from_text(transform, transform_key)
+    if poses is not None:
+        if stamp is None:
+            raise InputError("--poses needs --stamp (the scan's time, s)")
+        matrix = pose_at_stamp(poses, stamp, max_gap)
+    elif stamp is not None:
+        raise InputError("--stamp needs --poses (a CSV of stamp, T00..T23)")
+    options = {}
+    if kind == "cloud":
+        options = dict(transform=matrix, crop=_numbers(crop, "--crop", (4, 6)), min_range=min_range,
+                       max_range=max_range, statistic=statistic, max_hole=max_hole, min_points=min_points,
+                       method=method, svm_nu=svm_nu, svm_sigma=svm_sigma, svm_surface=svm_surface,
+                       svm_max_points=svm_max_points, rng=seed,
+                       outliers=_numbers(outliers, "--outliers", (2,)))
+    else:
+        cloud_only = {"--transform/--poses": matrix is not None, "--crop": crop is not None,
+                      "--min-range": min_range != 0, "--max-range": max_range is not None,
+                      "--outliers": outliers is not None, "--method": method != "bin"}
+        given = [k for k, v in cloud_only.items() if v]
+        if given:
+            raise InputError(f"{', '.join(given)} apply to point clouds; {source.name} is a {kind}")
+    tiles = _tiling(tile)
+    hr = _numbers(height_range, "--height-range", (2,))
+    layers = import_terrain(source, resolution, tile=tiles, pitch=pitch, height_range=hr, **options)
+    if kind != "cloud" and max_hole > 0:
+        from ..terrain.clouds import DemLayers, fill_holes
+        from ..terrain.dem import Terrain
+
+        h, filled = fill_holes(layers.terrain.heights, layers.terrain.resolution, max_hole)
+        layers = DemLayers(Terrain(h, layers.terrain.resolution, layers.terrain.origin), layers.counts,
+                           layers.filled | filled)
+    terrain = layers.terrain
+    save_terrain(terrain, output, layers=layers.layers())
+    rows, cols = terrain.shape
+    typer.echo(f"wrote {output}: {kind} {source.name} -> {rows} x {cols} cells at {terrain.resolution:g} m, "
+               f"heights [{np.nanmin(terrain.heights):.3f}, {np.nanmax(terrain.heights):.3f}] m, "
+               f"{terrain.unknown_fraction:.1%} unknown, {int(layers.filled.sum())} cells filled")
+    if png is not None:
+        from ..viz.relief import save_relief_png
+
+        save_relief_png(terrain, png, title=f"{source.name}: {rows} x {cols} cells at {terrain.resolution:g} m")
+        typer.echo(f"wrote {png}")
+
+
+@app.command("show")
+def show(
+    dem: Path = typer.Argument(..., help="DEM file (.npz, .tif, .png)"),
+    png: Path = typer.Option(None, "-o", "--png", help="shaded-relief PNG to write (default: DEM name + .png)"),
+    no_png: bool = typer.Option(False, "--no-png", help="print the statistics only"),
+    window: float = typer.Option(0.5, help="side of the local windows for slope/roughness statistics, m"),
+    resolution: float = typer.Option(None, help="PNG heightmaps without stored metadata: metres per pixel"),
+    height_range: str = typer.Option(None, help="PNG heightmaps without stored metadata: z_min,z_max, m"),
+    as_json: bool = typer.Option(False, "--json", help="print the statistics as JSON"),
+):
+    """Print a DEM's size, resolution, heights, unknown fraction, slope and roughness; draw it."""
+    import json
+
+    from ..errors import InputError
+    from ..terrain.io import load_dem_layers
+    from ..terrain.summary import terrain_summary
+
+    if window <= 0:
+        raise InputError(f"--window must be > 0 m, got {window:g}")
+    if resolution is not None and resolution <= 0:
+        raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
+    layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
+    terrain = layers.terrain
+    info = terrain_summary(terrain, window)
+    info["filled_cells"] = int(layers.filled.sum())
+    if not no_png:
+        if png is None:
+            png = dem.with_name(dem.stem + ("_relief.png" if dem.suffix.lower() == ".png" else ".png"))
+        from ..viz.relief import save_relief_png
+
+        save_relief_png(terrain, png, title=f"{dem.name}: {info['rows']} x {info['cols']} cells at {info['resolution']:g} m")
+        info["png"] = str(png)
+    if as_json:
+        typer.echo(json.dumps(info, indent=2))
+        return
+
+    def fmt(stats, unit, scale=1.0):
+        if stats["median"] is None:
+            return "n/a (no complete window)"
+        return (f"median {stats['median'] * scale:.3g} {unit}, p90 {stats['p90'] * scale:.3g} {unit}, "
+                f"max {stats['max'] * scale:.3g} {unit}")
+
+    x0, x1, y0, y1 = info["bounds"]
+    typer.echo(f"{dem}")
+    typer.echo(f"  size        {info['rows']} x {info['cols']} cells, {info['size_x']:.3f} x {info['size_y']:.3f} m; "
+               f"x [{x0:.3f}, {x1:.3f}], y [{y0:.3f}, {y1:.3f}] m")
+    typer.echo(f"  resolution  {info['resolution']:g} m")
+    typer.echo(f"  heights     [{info['height_min']:.3f}, {info['height_max']:.3f}] m")
+    typer.echo(f"  unknown     {info['unknown_fraction']:.1%} of cells ({info['filled_cells']} cells filled)")
+    if info["slope_deg"] is not None:
+        typer.echo(f"  plane       slope {info['slope_deg']:.2f} deg, roughness {info['roughness']:.4f} m (whole DEM)")
+    typer.echo(f"  local slope      {fmt(info['local_slope_deg'], 'deg')}  ({info['window']:g} m windows, "
+               f"{info['local_windows']})")
+    typer.echo(f"  local roughness  {fmt(info['local_roughness'], 'm')}")
+    if "png" in info:
+        typer.echo(f"wrote {info['png']}")

@@ -1,0 +1,165 @@
+"""One call from any terrain source to a DEM: point clouds, meshes, GeoTIFF, heightmap images, DEMs.
+
+The cloud path: read -> drop no-return points -> range filter (in the sensor's own frame, around
+its origin) -> rigid transform into a gravity-aligned frame -> crop box (in that frame) ->
+statistical outlier removal -> binning (or the SVM surface) -> hole filling up to ``max_hole``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError
+from ..clouds import (DemLayers, check_rigid_transform, crop_box_mask, dem_from_points, outlier_mask,
+                      range_mask, transform_points)
+from .cloud_npz import npz_is_cloud
+from .meshes import MESH_SUFFIXES, dem_from_mesh_file
+from .ply import ply_face_count
+from .points import CLOUD_SUFFIXES, load_points
+
+DEM_SUFFIXES = (".npz", ".tif", ".tiff", ".png")
+METHODS = ("bin", "svm")
+
+
+def source_kind(path) -> str:
+    """``'cloud'``, ``'mesh'`` or ``'dem'`` for a terrain source file, by suffix (and content for
+    `.ply` and `.npz`).
+
+    Raises
+    ------
+    InputError
+        If the file is missing or its suffix is not a known format.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"terrain source {path} does not exist")
+    if path.is_dir():
+        raise InputError(f"terrain source {path} is a folder; give a file")
+    suffix = path.suffix.lower()
+    if suffix == ".ply":
+        return "mesh" if ply_face_count(path) > 0 else "cloud"
+    if suffix == ".npz":
+        return "cloud" if npz_is_cloud(path) else "dem"
+    if suffix in (".tif", ".tiff", ".png"):
+        return "dem"
+    if suffix in MESH_SUFFIXES:
+        return "mesh"
+    if suffix in CLOUD_SUFFIXES:
+        return "cloud"
+    known = sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES + DEM_SUFFIXES))
+    raise InputError(f"terrain source {path}: unknown format {suffix or '(none)'}; expected one of {' '.join(known)}")
+
+
+def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_range: float = 0.0,
+                  max_range: float | None = None, outliers=None, statistic="max", max_hole: float = 0.0,
+                  min_points: int = 1, method: str = "bin", svm_nu: float = 0.05, svm_sigma: float = 0.1,
+                  svm_surface: str = "mid", svm_max_points: int = 3000, rng=None) -> DemLayers:
+    """Filter, transform and grid a cloud (arrays in, `DemLayers` out).
+
+    Parameters
+    ----------
+    points : array_like of shape (N, 3), metres, in the sensor's frame
+    resolution : float, metres per cell
+    transform : array_like of shape (4, 4) or (3, 4), optional
+        Rigid sensor-to-terrain transform (into a gravity-aligned frame, z up).
+    crop : (x_min, x_max, y_min, y_max[, z_min, z_max]), optional
+        Box kept, metres, in the transformed frame.
+    min_range, max_range : float, metres
+        Range filter around the sensor origin, before the transform (drops the robot's own body
+        and far, sparse returns).
+    outliers : (neighbors, std_ratio), optional
+        Statistical outlier removal, see `terrain.clouds.outlier_mask`.
+    statistic : str or float
+        Per-cell reduction for ``method="bin"``: max, mean, median, min or a percentile pQ.
+    max_hole : float
+        Widest unknown region filled, metres (0 = none).
+    min_points : int
+        Fewer points than this in a cell make it unknown (binning only).
+    method : ``"bin"`` or ``"svm"``
+        Plain binning, or the paper's one-class-SVM surface (`terrain.reconstruct`).
+    svm_nu, svm_sigma, svm_surface, svm_max_points, rng
+        Options of `terrain.reconstruct.dem_from_points_svm`.
+    """
+    if method not in METHODS:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    pts = np.asarray(points, dtype=np.float64)
+    if min_range or max_range is not None:
+        pts = pts[range_mask(pts, min_range, max_range)]
+        if len(pts) == 0:
+            raise InputError(f"no point lies within the range [{min_range:g}, {max_range if max_range is not None else 'inf'}] m")
+    if transform is not None:
+        pts = transform_points(pts, check_rigid_transform(transform))
+    if crop is not None:
+        pts = pts[crop_box_mask(pts, crop)]
+        if len(pts) == 0:
+            raise InputError(f"no point lies inside the crop box {list(crop)}")
+    if outliers is not None:
+        try:
+            k, ratio = outliers
+        except (TypeError, ValueError):
+            raise InputError(f"outliers must be (neighbors, std_ratio), got {outliers!r}") from None
+        pts = pts[outlier_mask(pts, int(k), ratio)]
+    if method == "svm":
+        from ..reconstruct import dem_from_points_svm
+
+        layers = dem_from_points_svm(pts, resolution, nu=svm_nu, sigma=svm_sigma, surface=svm_surface,
+                                     max_points=svm_max_points, rng=rng)
+        if max_hole:
+            from ..clouds import fill_holes
+            from ..dem import Terrain
+
+            h, extra = fill_holes(layers.terrain.heights, resolution, max_hole)
+            layers = DemLayers(Terrain(h, resolution, layers.terrain.origin), layers.counts, layers.filled | extra)
+        return layers
+    return dem_from_points(pts, resolution, statistic=statistic, max_hole=max_hole, min_points=min_points)
+
+
+def import_terrain(source, resolution: float | None = None, *, tile=(1, 1), pitch=None, height_range=None,
+                   **cloud_options) -> DemLayers:
+    """Turn any terrain source file into a DEM.
+
+    Parameters
+    ----------
+    source : str or Path
+        A point cloud (PCD, PLY, LAS/LAZ, XYZ/CSV, NPZ ``cloud``), a mesh (OBJ, STL, PLY with faces,
+        DAE, ...), or a DEM (NPZ, GeoTIFF, PNG heightmap).
+    resolution : float, metres per cell
+        Required for clouds and meshes; for a PNG heightmap the pixel size (unless stored in it);
+        ignored for NPZ and GeoTIFF DEMs.
+    tile : (nx, ny)
+        Meshes: repeat the tile nx x ny times (a 3 x 3 stepfield: ``tile=(3, 3)``).
+    pitch : float, optional
+        Meshes: tile spacing, metres; default the tile's footprint.
+    height_range : (z_min, z_max), optional
+        PNG heightmaps: heights of black and white.
+    **cloud_options
+        Clouds: the keyword arguments of `points_to_dem` (transform, crop, min_range, max_range,
+        outliers, statistic, max_hole, min_points, method, svm_*).
+
+    Returns
+    -------
+    DemLayers
+    """
+    from . import load_dem_layers
+
+    path = Path(source)
+    kind = source_kind(path)
+    if kind == "cloud":
+        if resolution is None:
+            raise InputError("a resolution is needed to grid a point cloud")
+        points = load_points(path)
+        try:
+            return points_to_dem(points, resolution, **cloud_options)
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from None
+    if kind == "mesh":
+        if resolution is None:
+            raise InputError("a resolution is needed to rasterise a mesh")
+        if cloud_options.get("transform") is not None:
+            raise InputError("--transform applies to point clouds; a mesh is used in its own frame (z up)")
+        return dem_from_mesh_file(path, resolution, tile=tile, pitch=pitch)
+    if tuple(tile) != (1, 1):
+        raise InputError("tiling applies to meshes only")
+    return load_dem_layers(path, resolution=resolution, height_range=height_range)

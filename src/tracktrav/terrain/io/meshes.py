@@ -1,0 +1,69 @@
+"""Mesh files (OBJ, STL, PLY, COLLADA `.dae`, OFF, GLB) through trimesh, to arrays or straight to DEMs.
+
+COLLADA needs pycollada; both are in the io extra. A scene's nodes are flattened with their
+transforms. Coordinates are taken as metres, z up.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError, require
+from ..clouds import DemLayers
+from ..meshes import dem_from_mesh, tile_mesh
+
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".dae", ".off", ".glb", ".gltf")
+
+
+def load_mesh(path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a mesh file into (vertices (V, 3) float64 metres, faces (F, 3) int64).
+
+    Raises
+    ------
+    InputError
+        If the file is missing, empty, unreadable, or holds no triangles.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"mesh file {path} does not exist")
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise InputError(f"mesh file {path}: unknown format {suffix or '(none)'}; expected one of {' '.join(MESH_SUFFIXES)}")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: empty file; expected a {suffix[1:].upper()} mesh")
+    trimesh = require("trimesh", "io")
+    if suffix == ".dae":
+        require("collada", "io")
+    try:
+        mesh = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:  # trimesh and its loaders raise many kinds
+        msg = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+        raise InputError(f"{path}: not a readable {suffix[1:].upper()} mesh ({msg})") from None
+    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64).reshape(-1, 3)
+    if len(faces) == 0:
+        raise InputError(f"{path}: the mesh has no triangles (a point cloud? import it as a cloud)")
+    return vertices, faces
+
+
+def save_mesh(path, vertices, faces) -> None:
+    """Write a mesh (OBJ, STL, PLY, ...) through trimesh."""
+    trimesh = require("trimesh", "io")
+    trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces, np.int64), process=False).export(str(path))
+
+
+def dem_from_mesh_file(path, resolution: float, *, tile=(1, 1), pitch=None, bounds=None) -> DemLayers:
+    """Read a mesh file, optionally tile it ``tile`` = (nx, ny) times, and rasterise its top surface.
+
+    A 3 x 3 NIST stepfield: ``dem_from_mesh_file("stepfield.dae", 0.02, tile=(3, 3))``.
+    """
+    vertices, faces = load_mesh(path)
+    nx, ny = tile
+    if (nx, ny) != (1, 1):
+        vertices, faces = tile_mesh(vertices, faces, nx, ny, pitch)
+    try:
+        return dem_from_mesh(vertices, faces, resolution, bounds=bounds)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None

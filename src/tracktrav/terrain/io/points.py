@@ -1,0 +1,80 @@
+"""Read and write point clouds by suffix; drop no-return points.
+
+Suffixes: `.pcd` (PCD v0.7 ascii/binary), `.ply` (ascii/binary; a PLY with faces is a mesh),
+`.las`/`.laz`, `.xyz`/`.txt`/`.csv`/`.pts` (text), `.npz` (structured array ``cloud``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError
+from .cloud_npz import read_npz_cloud, write_npz_cloud
+from .las import read_las, write_las
+from .pcd import read_pcd, write_pcd
+from .ply import read_ply, write_ply
+from .text import read_text_points, write_text_points
+
+CLOUD_SUFFIXES = (".pcd", ".ply", ".las", ".laz", ".xyz", ".txt", ".csv", ".pts", ".npz")
+
+
+def no_return_mask(points) -> np.ndarray:
+    """True for rows that are not real returns: any NaN/inf coordinate, or exactly (0, 0, 0)
+    (lidar drivers write both for beams that saw nothing). Shape (N,)."""
+    pts = np.asarray(points, dtype=np.float64)
+    return ~np.isfinite(pts).all(axis=1) | (pts == 0).all(axis=1)
+
+
+def load_points(path, *, drop_no_return: bool = True) -> np.ndarray:
+    """Read a point cloud file, shape (N, 3), float64 metres, in the file's own frame.
+
+    Parameters
+    ----------
+    path : str or Path
+    drop_no_return : bool
+        Drop NaN and all-zero rows (no return), as organised lidar clouds keep them.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, its format unknown or malformed, or no point is left.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"point cloud file {path} does not exist")
+    if path.is_dir():
+        raise InputError(f"point cloud path {path} is a folder; give a file")
+    suffix = path.suffix.lower()
+    readers = {".pcd": read_pcd, ".ply": read_ply, ".las": read_las, ".laz": read_las, ".npz": read_npz_cloud}
+    reader = readers.get(suffix, read_text_points if suffix in (".xyz", ".txt", ".csv", ".pts") else None)
+    if reader is None:
+        raise InputError(f"point cloud file {path}: unknown format {suffix or '(none)'}; expected one of "
+                         f"{' '.join(CLOUD_SUFFIXES)}")
+    points = reader(path)
+    if drop_no_return:
+        points = points[~no_return_mask(points)]
+    if len(points) == 0:
+        raise InputError(f"{path}: the point cloud has no valid points (all NaN/zero, or none at all)")
+    return points
+
+
+def save_points(path, points, *, binary: bool = True) -> None:
+    """Write points of shape (N, 3), metres, by suffix (see `CLOUD_SUFFIXES`)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if suffix == ".pcd":
+        write_pcd(path, pts, binary=binary)
+    elif suffix == ".ply":
+        write_ply(path, pts, binary=binary)
+    elif suffix in (".las", ".laz"):
+        write_las(path, pts)
+    elif suffix == ".npz":
+        write_npz_cloud(path, pts)
+    elif suffix in (".xyz", ".txt", ".csv", ".pts"):
+        write_text_points(path, pts)
+    else:
+        raise InputError(f"cannot write a point cloud to {path}: unknown format {suffix or '(none)'}; expected one "
+                         f"of {' '.join(CLOUD_SUFFIXES)}")
