@@ -21,6 +21,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 app.add_typer(_terrain.app, name="terrain")
 app.add_typer(_robot.app, name="robot")
 _assess.register(app)
+from . import learn as _learn; _learn.register(app)  # noqa: E402,E702
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,123 @@
+"""`tracktrav learn` (dataset, regression, Fig. 9, timings) and `tracktrav predict`."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import warnings
+from pathlib import Path
+
+import typer
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(width=110)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the top-level learn/predict commands to ``app``."""
+
+    @app.command("learn")
+    def learn_command(
+        output: Path = typer.Option(..., "-o", "--output", help="dataset folder (created; rerun to resume)"),
+        robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
+        samples: int = typer.Option(5000, "--samples", help="number of random patches (the paper: 5000)"),
+        method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        engine: str = typer.Option("local", "--engine", help="local (process pool) or ray"),
+        address: str = typer.Option(None, "--address", help="Ray cluster address host:port or 'auto' "
+                                    "(default: start a local Ray instance)"),
+        workers: int = typer.Option(None, "--workers", help="worker processes / Ray CPUs (default: all cores)"),
+        seed: int = typer.Option(0, "--seed", help="seed; the same seed gives the same dataset"),
+        sampler: str = typer.Option("sobol", "--sampler", help="sobol, halton or uniform"),
+        slope_max: float = typer.Option(25.0, "--slope-max", help="top of the slope range, degrees (< 60)"),
+        roughness_max: float = typer.Option(0.20, "--roughness-max",
+                                            help="top of the roughness range, m (<= half the robot's reach)"),
+        corr_min: float = typer.Option(0.05, "--corr-min", help="smallest correlation length, m"),
+        corr_max: float = typer.Option(0.30, "--corr-max", help="largest correlation length, m"),
+        resolution: float = typer.Option(0.05, "--resolution", help="patch cell size, m"),
+        data_format: str = typer.Option("parquet", "--format", help="parquet or csv"),
+        chunk: int = typer.Option(100, "--chunk", help="samples per written chunk"),
+        figure: bool = typer.Option(True, "--figure/--no-figure", help="write fig9.png (needs the viz extra)"),
+    ):
+        """Learn the robot's mobility: assess it on random patches, regress G, O, A and flipper angles."""
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        from ..learn import report
+        from ..learn.patches import FeatureRanges
+        from ..learn.run import learn
+        from ..robot import load_robot
+
+        model = load_robot(robot)
+        ranges = FeatureRanges(slope=(0.0, math.radians(slope_max)), roughness=(0.0, roughness_max),
+                               correlation_length=(corr_min, corr_max))
+        console = _console()
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                      TimeRemainingColumn(), console=console, transient=False) as bar:
+            job = bar.add_task(f"{model.name} / {method} / {engine}", total=samples)
+
+            def progress(done, total):
+                bar.update(job, completed=done, total=total)
+
+            result = learn(model, output, samples, method=method, engine=engine, address=address, workers=workers,
+                           seed=seed, sampler=sampler, ranges=ranges, resolution=resolution, format=data_format,
+                           chunk_size=chunk, figure=figure, progress=progress)
+        s = result.stats
+        console.print(f"samples: {samples} ({s.existing} already there, {s.written} evaluated now"
+                      + (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s" if s.written else "") + ")")
+        console.print(f"valid {result.summary['valid']}, converged {result.summary['converged']}")
+        console.print("held-out accuracy (R2, MAE; band = share inside the 10-90 % band):")
+        for line in report.accuracy_lines(result.model.metrics):
+            console.print("  " + line, highlight=False)
+        console.print(f"mean time per stage (ms) on {report.machine_line()}:")
+        for line in report.timing_lines(result.summary["timings_ms"]):
+            console.print("  " + line, highlight=False)
+        for name, path in result.paths.items():
+            console.print(f"{name}: {path}")
+
+    @app.command("predict")
+    def predict_command(
+        terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
+        model_file: Path = typer.Option(..., "--model", help="model.json written by `tracktrav learn`"),
+        x: float = typer.Option(..., "--x", help="x of the state, m (world)"),
+        y: float = typer.Option(..., "--y", help="y of the state, m (world)"),
+        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the state, degrees"),
+        robot: str = typer.Option(None, "--robot", help="check the model was trained for this robot"),
+        as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
+    ):
+        """Predicted costs and flipper angles (with spread) from a learnt mobility model."""
+        from ..errors import InputError
+        from ..learn.predict import OutOfRangeWarning, predict
+        from ..learn.regression import load_model
+        from ..robot import load_robot
+        from ..terrain import Terrain
+
+        model = load_model(model_file, load_robot(robot) if robot else None)
+        dem = Terrain.load(terrain)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", OutOfRangeWarning)
+            p = predict(model, dem, x, y, math.radians(yaw))
+        for w in caught:
+            if issubclass(w.category, OutOfRangeWarning):
+                print(f"tracktrav: warning: {w.message}", file=sys.stderr)
+        if not p.valid[0]:
+            raise InputError(f"state (x={x:g}, y={y:g}) is too near the terrain edge or over unknown cells: the model "
+                             f"needs {model.window_half_size:.2f} m of known terrain around it")
+        d = p.to_dicts()[0]
+        d.update({"robot": model.robot_name, "state": {"x": x, "y": y, "yaw_deg": yaw}})
+        if as_json:
+            typer.echo(json.dumps(d))
+            return
+        from rich.table import Table
+
+        f = d["features"]
+        console = _console()
+        console.print(f"{model.robot_name} at x {x:g} m, y {y:g} m, yaw {yaw:g} deg: slope {f['slope_deg']:.2f} deg, "
+                      f"aspect {f['aspect_deg']:.1f} deg, roughness {f['roughness']:.4f} m, heading to slope "
+                      f"{f['heading_deg']:.1f} deg" + ("" if d["in_range"] else "  (outside the training ranges)"))
+        table = Table("target", "mean", "spread (std)", "10 %", "90 %")
+        for name, v in d["predictions"].items():
+            table.add_row(name, f"{v['mean']:.4g}", f"{v['spread']:.3g}", f"{v['low']:.4g}", f"{v['high']:.4g}")
+        console.print(table)
