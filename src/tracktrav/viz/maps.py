@@ -64,8 +64,7 @@ def costmap_png(costmap, name: str, path, *, yaw_index: int | None = None, title
         values, cmap, vmin, vmax = np.degrees(values), "twilight", 0.0, 360.0
     elif name.endswith("A") or name.endswith("C"):
         cmap = "magma"
-    cmap = matplotlib.colormaps[cmap].copy()
-    cmap.set_bad("0.75")
+    cmap = matplotlib.colormaps[cmap].with_extremes(bad="0.75")
     rows, cols = costmap.shape
     r = costmap.resolution
     extent = (costmap.origin[0] - r / 2, costmap.origin[0] + (cols - 0.5) * r,
@@ -130,8 +129,7 @@ def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -
             max(y_min, pts[:, 1].min() - pad), min(y_max, pts[:, 1].max() + pad))
     r = terrain.resolution
     extent = (x_min - r / 2, x_max + r / 2, y_min - r / 2, y_max + r / 2)
-    grey = matplotlib.colormaps["gray"].copy()
-    grey.set_bad("#f2d0d0")
+    grey = matplotlib.colormaps["gray"].with_extremes(bad="#f2d0d0")
     ax.imshow(_hillshade(terrain), origin="lower", extent=extent, cmap=grey, vmin=0, vmax=1,
               interpolation="bilinear")
     finite = values[np.isfinite(values)]
