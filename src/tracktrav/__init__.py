@@ -10,21 +10,12 @@ The top-level API::
 
 from .errors import InputError, MissingExtraError, PhysicsError, TracktravError
 from .options import AssessOptions
+from .pipeline import assess, assess_many
 from .result import Assessment, BatchAssessment
 from .robot import Robot, RobotModel
 from .terrain import Terrain
 
 __version__ = "0.1.0"
-
-
-def __getattr__(name):
-    # assess imports physics (MuJoCo); keep `import tracktrav` light until it is needed.
-    if name in ("assess", "assess_many"):
-        from . import assess as _assess_module
-
-        return getattr(_assess_module, name)
-    raise AttributeError(name)
-
 
 __all__ = ["Terrain", "Robot", "RobotModel", "AssessOptions", "Assessment", "BatchAssessment", "assess",
            "assess_many", "TracktravError", "InputError", "PhysicsError", "MissingExtraError"]

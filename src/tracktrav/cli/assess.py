@@ -56,7 +56,7 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
     ):
         """Stable state and traversability costs of a robot at one state (x, y, yaw)."""
-        from ..assess import assess
+        from ..pipeline import assess
 
         result = assess(Terrain.load(terrain), load_robot(robot), x, y, math.radians(yaw), method=method)
         if as_json:
@@ -72,7 +72,7 @@ def register(app: typer.Typer) -> None:
         """Run the main job on built-in terrains (plane, slope, rough patch, stairs) and print a table."""
         from rich.table import Table
 
-        from ..assess import assess
+        from ..pipeline import assess
         from ..terrain import generators
 
         model = load_robot(robot)

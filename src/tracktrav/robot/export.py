@@ -75,7 +75,9 @@ def _geom_xml(prim: Primitive) -> str:
         # MuJoCo cylinders lie along their local z: turn z onto y.
         return (f'<geom name="{prim.name}" type="cylinder" pos="{_f(prim.pos)}" quat="0.707107 0.707107 0 0" '
                 f'size="{_f(prim.size)}"/>')
-    return f'<geom name="{prim.name}" type="mesh" mesh="{prim.name}_hull" pos="{_f(prim.pos)}"/>'
+    # no pos/quat: MuJoCo re-centres mesh vertices on their centroid and places the geom so the
+    # mesh stays where its vertices say only when the geom frame is left to the compiler
+    return f'<geom name="{prim.name}" type="mesh" mesh="{prim.name}_hull"/>'
 
 
 def mjcf_robot(robot: RobotModel, pos=(0.0, 0.0, 0.0)) -> MjcfRobot:

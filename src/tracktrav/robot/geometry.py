@@ -124,8 +124,9 @@ def _grid(lo: float, hi: float, spacing: float) -> np.ndarray:
 def underside_samples(robot: RobotModel, spacing: float = 0.02) -> tuple[np.ndarray, list[str]]:
     """Uniform samples of the robot base's surfaces that face the terrain (for G, eq. 1).
 
-    The base is the chassis and the main tracks: the chassis box's bottom face, and each track's
-    flat lower run and the lower quarter arcs of its wheels. Samples lie on a regular grid of about
+    The base is the chassis and the main tracks: the chassis box's bottom face and each track's
+    flat lower run between its axles (the wheels' arcs face forward and backward, not the
+    terrain under the robot). Samples lie on a regular grid of about
     ``spacing`` metres on each surface (by area), independent of any mesh tessellation.
 
     Returns
@@ -142,16 +143,8 @@ def underside_samples(robot: RobotModel, spacing: float = 0.02) -> tuple[np.ndar
     for t in robot.tracks:
         body = track_body(robot, t)
         cx, cy, cz = np.asarray(t.center) - body_origin(robot, body)
-        r = t.wheel_radius
-        ys = _grid(cy - t.width / 2, cy + t.width / 2, spacing)
-        run = _grid(cx - t.length / 2, cx + t.length / 2, spacing)
-        arc = _grid(0.0, np.pi / 2, spacing / r)  # equal arc length steps
-        profile = [np.column_stack([run, np.full_like(run, cz - r)]),
-                   np.column_stack([cx + t.length / 2 + r * np.sin(arc), cz - r * np.cos(arc)]),
-                   np.column_stack([cx - t.length / 2 - r * np.sin(arc), cz - r * np.cos(arc)])]
-        profile = np.vstack(profile)
-        px, py = np.meshgrid(profile[:, 0], ys)
-        pz, _ = np.meshgrid(profile[:, 1], ys)
-        chunks.append(np.column_stack([px.ravel(), py.ravel(), pz.ravel()]))
-        bodies += [body] * px.size
+        gx, gy = np.meshgrid(_grid(cx - t.length / 2, cx + t.length / 2, spacing),
+                             _grid(cy - t.width / 2, cy + t.width / 2, spacing))
+        chunks.append(np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, cz - t.wheel_radius)]))
+        bodies += [body] * gx.size
     return np.vstack(chunks), bodies
