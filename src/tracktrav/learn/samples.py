@@ -82,7 +82,7 @@ class SampleTask:
             if self.evaluator == "synthetic":
                 from .synthetic import synthetic_assess as assess
             else:
-                from ..assess import assess
+                from .. import assess  # the pipeline (tracktrav.assess)
             result = assess(terrain, self.robot, 0.0, 0.0, yaw_path, method=self.method, options=self.options)
         except TracktravError as exc:
             row.update(valid=False, reason=str(exc).splitlines()[0][:300], converged=False, steps=0)

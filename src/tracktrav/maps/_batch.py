@@ -5,6 +5,6 @@ from __future__ import annotations
 
 def run_batch(terrain, robot, states, *, method, options, workers):
     """`tracktrav.assess.assess_many` on ``states`` (N, 3); returns its `BatchAssessment`."""
-    from ..assess import assess_many  # imports the stabilisers only when a map is computed
+    from ..pipeline import assess_many  # imports the stabilisers only when a map is computed
 
     return assess_many(terrain, robot, states, method=method, options=options, workers=workers)
