@@ -39,19 +39,17 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tracktrav: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # click usage errors and the like
-        import click
-
-        if isinstance(exc, click.exceptions.Exit):
+    except Exception as exc:  # usage errors of the CLI library (typer vendors click)
+        if type(exc).__name__ in ("Exit",) and hasattr(exc, "exit_code"):
             return exc.exit_code
-        if isinstance(exc, click.ClickException):
+        if type(exc).__name__ == "Abort":
+            print("tracktrav: aborted", file=sys.stderr)
+            return 130
+        if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
             if debug:
                 raise
             print(f"tracktrav: error: {exc.format_message()}", file=sys.stderr)
             return 2
-        if isinstance(exc, click.exceptions.Abort):
-            print("tracktrav: aborted", file=sys.stderr)
-            return 130
         raise
     return 0
 

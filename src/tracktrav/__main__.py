@@ -1,0 +1,5 @@
+"""``python -m tracktrav``: the command line."""
+
+from .cli import run
+
+run()

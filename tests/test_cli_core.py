@@ -1,0 +1,84 @@
+"""The CLI: assess (table and JSON), demo, robot show/export, terrain make, and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tracktrav.cli import main
+from tracktrav.terrain import generators
+
+
+@pytest.fixture
+def dem(tmp_path):
+    path = tmp_path / "flat.npz"
+    generators.plane(3.0, 0.05).save(path)
+    return path
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_assess_json_is_exactly_one_object(capsys, dem):
+    code, out, err = run(capsys, "assess", dem, "--robot", "talos", "--x", 0, "--y", 0, "--yaw", 30, "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["pose"]["yaw_deg"] == pytest.approx(30, abs=0.5)
+    assert data["costs"]["O"] < 1e-4 and len(data["flippers"]) == 4
+
+
+def test_assess_table(capsys, dem):
+    code, out, _ = run(capsys, "assess", dem, "--robot", "scout", "--x", 0, "--y", 0)
+    assert code == 0 and "costs  G" in out and "front_left" in out
+
+
+def test_demo_prints_a_table(capsys):
+    code, out, _ = run(capsys, "demo")
+    assert code == 0
+    for name in ("flat plane", "15 deg slope", "rough 5 cm", "stairs"):
+        assert name in out
+
+
+def test_robot_show_and_export(capsys, tmp_path):
+    code, out, _ = run(capsys, "robot", "show", "talos")
+    assert code == 0 and "40.00 kg" in out and "rear_right" in out
+    code, out, _ = run(capsys, "robot", "export", "scout", "--format", "mjcf", "-o", tmp_path / "scout.xml")
+    assert code == 0 and (tmp_path / "scout.xml").exists()
+
+
+def test_terrain_make(capsys, tmp_path):
+    code, out, _ = run(capsys, "terrain", "make", "rough", "--roughness", 0.03, "--size", 2, "-o", tmp_path / "r.npz")
+    assert code == 0 and "41 x 41" in out
+    assert np.load(tmp_path / "r.npz")["heights"].shape == (41, 41)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["assess", "missing.npz", "--x", 0, "--y", 0], "terrain file missing.npz does not exist"),
+    (["assess", "{dem}", "--x", 0, "--y", 0, "--yaw", "north"], "Invalid value for '--yaw'"),
+    (["assess", "{dem}", "--x", 9, "--y", 0], "too near the terrain edge or outside it"),
+    (["assess", "{dem}", "--x", 0, "--y", 0, "--robot", "nobot"], "unknown robot 'nobot'"),
+    (["assess", "{dem}", "--x", 0, "--y", 0, "--method", "guess"], "method must be one of"),
+    (["robot", "export", "talos", "--format", "sdf", "-o", "x.sdf"], "unknown export format 'sdf'"),
+    (["terrain", "make", "moon", "-o", "m.npz"], "unknown terrain kind 'moon'"),
+])
+def test_bad_input_is_one_line_and_exit_status_2(capsys, dem, tmp_path, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, *[str(a).format(dem=dem) for a in args])
+    assert code == 2
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_debug_shows_the_traceback(capsys, dem):
+    with pytest.raises(Exception, match="too near the terrain edge"):
+        main(["assess", str(dem), "--x", "9", "--y", "0", "--debug"])
+
+
+def test_console_script_exit_status(dem):
+    proc = subprocess.run([sys.executable, "-m", "tracktrav", "assess", str(dem), "--x", "9", "--y", "0"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stderr.startswith("tracktrav: error:")
