@@ -40,7 +40,7 @@ def test_assess_table(capsys, dem):
 def test_demo_prints_a_table(capsys):
     code, out, _ = run(capsys, "demo")
     assert code == 0
-    for name in ("flat plane", "15 deg slope", "rough 5 cm", "stairs"):
+    for name in ("flat plane", "15 deg slope up", "15 deg slope across", "rough 5 cm", "stairs"):
         assert name in out
 
 

@@ -15,7 +15,7 @@ from ..terrain import Terrain
 def _console():
     from rich.console import Console
 
-    return Console(width=110)
+    return Console(width=140)
 
 
 def print_assessment(a, title: str = "") -> None:
@@ -78,10 +78,10 @@ def register(app: typer.Typer) -> None:
         model = load_robot(robot)
         scenes = [
             ("flat plane", generators.plane(4.0, 0.05), 0.0),
-            ("15 deg slope, facing up", generators.plane(4.0, 0.05, slope=math.radians(15)), 0.0),
-            ("15 deg slope, across", generators.plane(4.0, 0.05, slope=math.radians(15)), 90.0),
-            ("rough 5 cm, 0.2 m corr.", generators.rough(4.0, 0.05, roughness=0.05, correlation_length=0.2, rng=7), 30.0),
-            ("stairs 0.17 x 0.29 m", generators.stairs(4.0, 0.05, rise=0.17, run=0.29, count=5, start=0.3), 0.0),
+            ("15 deg slope up", generators.plane(4.0, 0.05, slope=math.radians(15)), 0.0),
+            ("15 deg slope across", generators.plane(4.0, 0.05, slope=math.radians(15)), 90.0),
+            ("rough 5 cm", generators.rough(4.0, 0.05, roughness=0.05, correlation_length=0.2, rng=7), 30.0),
+            ("stairs 17/29 cm", generators.stairs(4.0, 0.05, rise=0.17, run=0.29, count=5, start=0.3), 0.0),
         ]
         table = Table("terrain", "yaw deg", "z m", "roll deg", "pitch deg", "flippers deg", "G m", "O", "A",
                       "steps", "ms", title=f"{model.name} ({method})")
