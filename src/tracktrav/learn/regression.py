@@ -118,8 +118,9 @@ class MobilityModel:
     Attributes
     ----------
     robot_name, robot_hash : the robot it was trained for. method : stabiliser of the dataset.
-    ranges : FeatureRanges the dataset sampled. trained : realised feature ranges of the training
-        rows, ``{"slope": (lo, hi) rad, "roughness": (lo, hi) m}``; predictions outside warn.
+    ranges : FeatureRanges the dataset sampled. trained : the sampled ranges widened to the realised
+        features of the training rows, ``{"slope": (lo, hi) rad, "roughness": (lo, hi) m}``;
+        predictions outside warn.
     window_half_size : m, half side of the window whose features are measured (the robot's reach).
     scales : (slope_max rad, roughness_max m) normalising the inputs and the complexity.
     targets : names. powers : (P, 6) monomial exponents (degree <= 4).
@@ -320,8 +321,11 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
                          "band_coverage": float(inside.mean()), "trend_r2": r2_score(y[te], trend_pred),
                          "trend_mae": float(np.mean(np.abs(y[te] - trend_pred))), "degree": int(degree),
                          "n_train": int(len(tr)), "n_test": int(len(te))}
-    trained = {"slope": (float(slope[train].min()), float(slope[train].max())),
-               "roughness": (float(rough[train].min()), float(rough[train].max()))}
+    # The box the model may be trusted in: the sampled ranges, widened to the realised features.
+    trained = {"slope": (min(ranges.slope[0], float(slope[train].min())),
+                         max(ranges.slope[1], float(slope[train].max()))),
+               "roughness": (min(ranges.roughness[0], float(rough[train].min())),
+                             max(ranges.roughness[1], float(rough[train].max())))}
     return MobilityModel(robot_name=robot_name, robot_hash=robot_hash, method=method, ranges=ranges,
                          trained=trained, window_half_size=float(window_half_size), scales=scales,
                          targets=targets, powers=powers, coef=coef, spread_coef=spread_coef, trend=trend,

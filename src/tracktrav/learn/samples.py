@@ -16,7 +16,8 @@ from ..errors import InputError, TracktravError
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from .patches import SampleSpec, make_patch, patch_half_size
-from .window import window_features, wrap_angle
+from ..terrain.features import patch_features
+from .window import wrap_angle
 
 METHODS = ("physics", "quasistatic")
 EVALUATORS = ("assess", "synthetic")
@@ -25,6 +26,9 @@ EVALUATORS = ("assess", "synthetic")
 STAGES = ("stabilize", "articulate", "G", "O", "A", "total")
 
 POSE = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw")
+
+#: Quasi-static samples are assessed in mosaics of MOSAIC_SIDE x MOSAIC_SIDE patches.
+MOSAIC_SIDE = 8
 
 
 @dataclass(frozen=True)
@@ -65,19 +69,75 @@ class SampleTask:
 
     def __call__(self, specs: list[SampleSpec]) -> dict[str, np.ndarray]:
         """Evaluate ``specs`` in order; a sample that fails is a row with valid = False and its reason."""
-        rows = [self.evaluate(spec) for spec in specs]
+        if self.method == "quasistatic" and self.evaluator == "assess":
+            rows = self._quasistatic_rows(specs)
+        else:
+            rows = [self.evaluate(spec) for spec in specs]
         return rows_to_columns(rows, self.columns)
+
+    def _features_row(self, spec: SampleSpec, terrain) -> dict:
+        yaw_path = float(wrap_angle(spec.aspect + spec.heading))
+        # The window `predict` measures (WindowMeasurer), computed directly on the one window.
+        feats = patch_features(terrain.crop(0.0, 0.0, self.robot.reach))
+        return {"index": spec.index, "slope_target": spec.slope, "roughness_target": spec.roughness,
+                "heading_target": spec.heading, "correlation_length": spec.correlation_length,
+                "aspect_target": spec.aspect, "noise_seed": spec.noise_seed,
+                "slope": feats.slope, "aspect": feats.aspect, "roughness": feats.roughness,
+                "heading": float(wrap_angle(yaw_path - feats.aspect)), "yaw_path": yaw_path}
+
+    def _quasistatic_rows(self, specs: list[SampleSpec]) -> list[dict]:
+        """Quasi-static samples in batches: the patches of up to `MOSAIC_SIDE`^2 samples are tiled into
+        one DEM and assessed by one `tracktrav.assess_many` call. Sample i always sits in tile
+        i mod MOSAIC_SIDE^2, so its result does not depend on how the samples were split into
+        chunks or workers; a tile is wider than the robot's reach plus margin, so neighbours never
+        touch it."""
+        from .. import assess_many
+        from ..terrain.dem import Terrain
+
+        tiles = MOSAIC_SIDE * MOSAIC_SIDE
+        rows = {}
+        groups: dict[int, list[SampleSpec]] = {}
+        for spec in specs:
+            groups.setdefault(spec.index // tiles, []).append(spec)
+        for group in groups.values():
+            patches = [make_patch(spec, self.half_size, self.resolution) for spec in group]
+            n = patches[0].shape[0]
+            heights = np.zeros((MOSAIC_SIDE * n, MOSAIC_SIDE * n))
+            states = []
+            for spec, patch in zip(group, patches):
+                r, c = divmod(spec.index % tiles, MOSAIC_SIDE)
+                heights[r * n:(r + 1) * n, c * n:(c + 1) * n] = patch.heights
+                row = self._features_row(spec, patch)
+                rows[spec.index] = row
+                half = (n - 1) // 2
+                states.append(((c * n + half) * self.resolution, (r * n + half) * self.resolution, row["yaw_path"]))
+            mosaic = Terrain(heights, self.resolution, (0.0, 0.0))
+            batch = assess_many(mosaic, self.robot, np.array(states), method="quasistatic", options=self.options)
+            for k, spec in enumerate(group):
+                row = rows[spec.index]
+                if not batch.valid[k]:
+                    row.update(valid=False, reason=str(batch.reason[k])[:300], converged=False, steps=0)
+                    continue
+                x0, y0 = states[k][0], states[k][1]
+                for name in POSE + ("G", "O", "A"):
+                    row[name] = float(getattr(batch, name)[k])
+                row["x"] -= x0  # back to the patch frame, centred on the origin like the physics rows
+                row["y"] -= y0
+                for name, angle in zip(batch.flipper_names, batch.flipper_angles[k]):
+                    row[f"flipper_{name}"] = float(angle)
+                for j, angle in enumerate(batch.bogie_angles[k]):
+                    row[f"bogie_{j}"] = float(angle)
+                row.update(valid=True, reason="", converged=bool(batch.converged[k]), steps=int(batch.steps[k]))
+                for stage in STAGES:
+                    values = batch.timings.get(stage)
+                    row[f"t_{stage}"] = float(values[k]) if values is not None else math.nan
+        return [rows[spec.index] for spec in specs]
 
     def evaluate(self, spec: SampleSpec) -> dict:
         """One sample -> one row (dict column -> value)."""
         terrain = make_patch(spec, self.half_size, self.resolution)
-        yaw_path = float(wrap_angle(spec.aspect + spec.heading))
-        feats = window_features(terrain, 0.0, 0.0, yaw_path, self.robot.reach)
-        row = {"index": spec.index, "slope_target": spec.slope, "roughness_target": spec.roughness,
-               "heading_target": spec.heading, "correlation_length": spec.correlation_length,
-               "aspect_target": spec.aspect, "noise_seed": spec.noise_seed,
-               "slope": float(feats.slope[0]), "aspect": float(feats.aspect[0]),
-               "roughness": float(feats.roughness[0]), "heading": float(feats.heading[0]), "yaw_path": yaw_path}
+        row = self._features_row(spec, terrain)
+        yaw_path = row["yaw_path"]
         try:
             if self.evaluator == "synthetic":
                 from .synthetic import synthetic_assess as assess

@@ -1,0 +1,205 @@
+"""Mobility regression, model files and prediction on DEMs (against the closed-form synthetic stand-in)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tracktrav import InputError, Robot, Terrain
+from tracktrav.learn import OutOfRangeWarning, learn, load_model, predict
+from tracktrav.learn.patches import FeatureRanges
+from tracktrav.learn.predict import predict_features
+from tracktrav.learn.regression import (INPUTS, MobilityModel, complexity, design, fit_model, model_inputs,
+                                        monomial_powers, n_terms, split_indices)
+from tracktrav.learn.synthetic import synthetic_costs
+from tracktrav.learn.window import WindowMeasurer
+from tracktrav.terrain import generators
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return Robot.load("talos")
+
+
+@pytest.fixture(scope="module")
+def trained(talos, tmp_path_factory):
+    out = tmp_path_factory.mktemp("learn") / "run"
+    result = learn(talos, out, 600, evaluator="synthetic", workers=1, figure=False)
+    return result, out
+
+
+def test_monomials_are_graded_so_lower_degrees_are_a_prefix():
+    p = monomial_powers(6, 4)
+    assert len(p) == n_terms(6, 4) == 210
+    assert (p.sum(axis=1)[:-1] <= p.sum(axis=1)[1:]).all()
+    assert len(np.unique(p, axis=0)) == len(p)
+    x = np.random.default_rng(0).normal(size=(5, 6))
+    X = design(x, p)
+    np.testing.assert_allclose(X, np.prod(x[:, None, :] ** p[None], axis=2), rtol=1e-12)
+
+
+def test_fit_recovers_an_exact_polynomial_and_its_trend(talos):
+    rng = np.random.default_rng(1)
+    n = 400
+    slope, rough, heading = rng.uniform(0, 0.4, n), rng.uniform(0, 0.2, n), rng.uniform(-np.pi, np.pi, n)
+    x = model_inputs(slope, rough, heading, (0.4, 0.2))
+    target = 0.3 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 5] + 0.2 * x[:, 2]
+    cplx = complexity(slope, rough, (0.4, 0.2))
+    cols = {"slope": slope, "roughness": rough, "heading": heading, "valid": np.ones(n, bool), "G": target,
+            "O": 0.1 + 0.5 * cplx - 0.1 * cplx**3, "A": target.copy()}
+    cols["A"][:5] = np.nan  # missing values of one target are left out of its fit only
+    m = fit_model(cols, robot_name="talos", robot_hash="h", method="physics",
+                  ranges=FeatureRanges(slope=(0, 0.4), roughness=(0, 0.2)), window_half_size=0.68, seed=0)
+    assert m.metrics["G"]["r2"] == pytest.approx(1.0, abs=1e-9)
+    assert m.metrics["G"]["mae"] < 1e-6
+    assert m.metrics["O"]["trend_r2"] == pytest.approx(1.0, abs=1e-9)
+    assert m.metrics["A"]["n_train"] + m.metrics["A"]["n_test"] == n - 5
+    mean, sigma = m.evaluate(slope[:10], rough[:10], heading[:10])
+    np.testing.assert_allclose(mean[:, 0], target[:10], atol=1e-6)
+    assert (sigma >= 0).all()
+
+
+def test_split_is_seeded_and_disjoint():
+    a, b = split_indices(100, 0.2, 3)
+    assert len(b) == 20 and len(np.intersect1d(a, b)) == 0 and len(np.union1d(a, b)) == 100
+    np.testing.assert_array_equal(b, split_indices(100, 0.2, 3)[1])
+    with pytest.raises(InputError, match=r"test_fraction must be in \(0, 1\), got 1.5"):
+        split_indices(10, 1.5, 0)
+
+
+def test_fit_needs_enough_valid_samples():
+    cols = {"slope": np.zeros(10), "roughness": np.zeros(10), "heading": np.zeros(10),
+            "valid": np.ones(10, bool), "G": np.zeros(10)}
+    with pytest.raises(InputError, match="need at least 20 valid samples to fit a mobility model, got 10"):
+        fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(),
+                  window_half_size=0.5)
+
+
+def test_learn_writes_model_summary_and_timings(trained):
+    result, out = trained
+    assert {p.name for p in out.iterdir()} >= {"manifest.json", "data", "model.json", "summary.json", "timings.md"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["samples"] == 600 and summary["valid"] == 600
+    assert set(summary["accuracy"]) == {"G", "O", "A", "flipper_front_left", "flipper_front_right",
+                                        "flipper_rear_left", "flipper_rear_right"}
+    for name in ("G", "O", "A"):
+        assert summary["accuracy"][name]["r2"] > 0.999
+        assert summary["accuracy"][name]["n_test"] == 120
+    assert summary["timings_ms"]["stabilize"]["paper_ms"] == 5.0
+    assert summary["timings_ms"]["A"]["paper_ms"] == 0.0008
+    assert summary["machine"]["cpu_count"] >= 1
+    assert "| Stabilisation |" in (out / "timings.md").read_text()
+
+
+def test_prediction_on_a_dem_matches_the_closed_form(trained, talos):
+    result, out = trained
+    model = load_model(out / "model.json", talos)
+    slope, aspect = math.radians(15), math.radians(40)
+    terrain = generators.plane(5.0, 0.05, slope=slope, aspect=aspect)
+    yaw = aspect + np.array([0.0, 0.7, -2.0, math.pi / 2])
+    p = predict(model, terrain, [0.0, 0.5, -0.5, 1.0], [0.0, -0.5, 0.3, 1.0], yaw)
+    expected = synthetic_costs(slope, 0.0, yaw - aspect)
+    for name in ("G", "O", "A"):
+        np.testing.assert_allclose(p[name], expected[name], atol=2e-3)
+    assert p.mean.shape == p.spread.shape == (4, 7) and p.valid.all() and p.in_range.all()
+    low, high = p.band("O")
+    assert (low <= p["O"]).all() and (p["O"] <= high).all()
+    d = p.to_dicts()[1]
+    assert d["features"]["slope_deg"] == pytest.approx(15.0, abs=1e-6)
+    assert d["features"]["heading_deg"] == pytest.approx(math.degrees(0.7), abs=1e-6)
+    assert set(d["predictions"]) >= {"G", "O", "A", "flipper_front_left_deg"}
+    with pytest.raises(InputError, match="unknown target 'Z'; this model predicts G, O, A"):
+        p.band("Z")
+
+
+def test_saved_model_predicts_exactly_like_the_fitted_one(trained):
+    result, out = trained
+    model = load_model(out / "model.json")
+    rng = np.random.default_rng(2)
+    s, r, h = rng.uniform(0, 0.4, 50), rng.uniform(0, 0.2, 50), rng.uniform(-3, 3, 50)
+    a = result.model.evaluate(s, r, h)
+    b = model.evaluate(s, r, h)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert model.metrics == json.loads((out / "model.json").read_text())["metrics"]
+
+
+def test_batched_prediction_reuses_the_measurer(trained):
+    result, _ = trained
+    terrain = generators.rough(8.0, 0.05, roughness=0.05, slope=0.1, rng=3)
+    m = WindowMeasurer(terrain, result.model.window_half_size)
+    rng = np.random.default_rng(4)
+    x, y, yaw = rng.uniform(-3, 3, 1000), rng.uniform(-3, 3, 1000), rng.uniform(-3, 3, 1000)
+    p = predict(result.model, terrain, x, y, yaw, measurer=m)
+    q = predict(result.model, terrain, x[:3], y[:3], yaw[:3])
+    np.testing.assert_allclose(p.mean[:3], q.mean, rtol=1e-12)
+    with pytest.raises(InputError, match="measurer was built for another terrain"):
+        predict(result.model, generators.plane(8.0, 0.05), x, y, yaw, measurer=m)
+
+
+def test_outside_the_training_ranges_warns(trained):
+    model = trained[0].model
+    terrain = generators.plane(5.0, 0.05, slope=math.radians(40))
+    with pytest.warns(OutOfRangeWarning, match="1 of 1 states have terrain features outside the model's training"):
+        p = predict(model, terrain, 0.0, 0.0, 0.0)
+    assert not p.in_range[0] and p.valid[0]
+    with pytest.warns(OutOfRangeWarning, match="roughness"):
+        predict_features(model, [0.1, 0.1], [0.05, 0.5], [0.0, 0.0])
+
+
+def test_a_state_off_the_terrain_is_invalid_not_an_error(trained):
+    p = predict(trained[0].model, generators.plane(3.0, 0.05), [0.0, 1.4], [0.0, 0.0], 0.0)
+    np.testing.assert_array_equal(p.valid, [True, False])
+    assert np.isnan(p.mean[1]).all()
+
+
+def test_model_of_another_robot_or_version_is_refused(trained, tmp_path):
+    out = trained[1]
+    scout = Robot.load("scout")
+    with pytest.raises(InputError) as err:
+        load_model(out / "model.json", scout)
+    assert "trained for robot talos" in str(err.value) and "not scout" in str(err.value)
+    data = json.loads((out / "model.json").read_text())
+    data["version"] = 99
+    (tmp_path / "v.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="is a mobility model of version 99; this tracktrav reads version 1"):
+        load_model(tmp_path / "v.json")
+    (tmp_path / "other.json").write_text(json.dumps({"format_name": "something"}))
+    with pytest.raises(InputError, match="is not a tracktrav mobility model"):
+        load_model(tmp_path / "other.json")
+    (tmp_path / "bad.json").write_bytes(b"\x80\x04pickle")
+    with pytest.raises(InputError, match="is not JSON"):
+        load_model(tmp_path / "bad.json")
+    del data["coef"]
+    data["version"] = 1
+    (tmp_path / "damaged.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="is a damaged mobility model"):
+        load_model(tmp_path / "damaged.json")
+    with pytest.raises(InputError, match="does not exist"):
+        load_model(tmp_path / "missing.json")
+    with pytest.raises(InputError, match="model must be a MobilityModel"):
+        predict({"x": 1}, generators.plane(3.0, 0.05), 0, 0, 0)
+
+
+def test_model_inputs_encode_heading_symmetrically():
+    x = model_inputs([0.2, 0.2], [0.1, 0.1], [0.5, -0.5], (0.4, 0.2))
+    assert x.shape == (2, len(INPUTS))
+    np.testing.assert_allclose(x[0, [0, 1, 2, 4, 5]], x[1, [0, 1, 2, 4, 5]])
+    assert x[0, 3] == -x[1, 3]
+
+
+def test_mobility_model_json_round_trip_keeps_everything(trained):
+    m = trained[0].model
+    back = MobilityModel.from_dict(json.loads(json.dumps(m.to_dict())))
+    assert back.targets == m.targets and back.robot_hash == m.robot_hash
+    assert back.trained["slope"] == pytest.approx(m.trained["slope"])
+    assert back.scales == pytest.approx(m.scales)
+
+
+def test_terrain_with_unknown_cells_still_predicts(trained):
+    t = generators.plane(4.0, 0.05, slope=0.1)
+    h = t.heights.copy()
+    h[::3, ::2] = np.nan
+    p = predict(trained[0].model, Terrain(h, 0.05, t.origin), 0.0, 0.0, 0.0)
+    assert p.valid[0] and p.features.slope[0] == pytest.approx(0.1, abs=1e-9)
