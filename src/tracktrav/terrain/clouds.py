@@ -307,9 +307,10 @@ def bin_points(points, resolution: float, statistic="max", bounds=None):
 def fill_holes(heights, resolution: float, max_hole: float):
     """Fill unknown regions no wider than ``max_hole`` metres; wider ones stay NaN.
 
-    A connected region of unknown cells (4-connected) is a fillable hole when every cell in it lies
-    within ``max_hole / 2`` of a known cell (so its width is at most ``max_hole``) and it does not
-    touch the grid border (beyond the border nothing was seen). Its cells get the mean of their
+    A connected region of unknown cells (4-connected) is a fillable hole when its width is at most
+    ``max_hole`` and it does not touch the grid border (beyond the border nothing was seen). The width
+    is ``2 d - resolution`` with d the largest distance from a cell of the region to the nearest known
+    cell centre: a hole of n cells across is n * resolution wide. Its cells get the mean of their
     known 8-neighbours, peeled inward ring by ring.
 
     Parameters
@@ -338,7 +339,7 @@ def fill_holes(heights, resolution: float, max_hole: float):
     widest = ndimage.maximum(dist, labels, index=np.arange(1, count + 1))
     border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     ok = np.zeros(count + 1, dtype=bool)
-    ok[1:] = np.asarray(widest) <= limit / 2 + 1e-9
+    ok[1:] = 2 * np.asarray(widest) - res <= limit + 1e-9
     ok[border] = False
     todo = ok[labels] & unknown
     kernel = np.ones((3, 3))

@@ -43,7 +43,7 @@ def load_dem_layers(path, *, resolution=None, height_range=None) -> DemLayers:
     extra: dict = {}
     if suffix == ".npz":
         terrain = read_npz(path)
-        with np.load(path, allow_pickle=False) as data:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             extra = {k: np.asarray(data[k]) for k in ("counts", "filled") if k in data.files}
     elif suffix in (".tif", ".tiff"):
         from .geotiff import read_geotiff

@@ -15,8 +15,8 @@ CLOUD_KEYS = ("cloud", "points", "xyz")
 
 def npz_is_cloud(path) -> bool:
     """Whether an `.npz` holds a point cloud (one of `CLOUD_KEYS`) rather than a DEM."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
+    try:  # open the file here: np.load leaks its handle on a broken zip
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             return "heights" not in data.files and any(k in data.files for k in CLOUD_KEYS)
     except (zipfile.BadZipFile, ValueError, OSError, EOFError):
         return False
@@ -26,7 +26,7 @@ def read_npz_cloud(path) -> np.ndarray:
     """Read (x, y, z) of an `.npz` cloud, shape (N, 3), float64 metres (no-return rows kept)."""
     path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             key = next((k for k in CLOUD_KEYS if k in data.files), None)
             if key is None:
                 raise InputError(f"{path}: no point cloud in this .npz: expected a key among "

@@ -69,7 +69,7 @@ def write_geotiff(path, terrain: Terrain, *, crs: str | None = None, layers: dic
                   dtype: str = "float64") -> None:
     """Write a terrain as a north-up GeoTIFF (NaN nodata); ``layers`` become named extra bands."""
     rasterio = require("rasterio", "io")
-    from rasterio.transform import from_origin
+    from affine import Affine  # rasterio's own dependency
 
     rows, cols = terrain.shape
     res = terrain.resolution
@@ -77,7 +77,7 @@ def write_geotiff(path, terrain: Terrain, *, crs: str | None = None, layers: dic
     north = terrain.origin[1] + (rows - 1) * res + res / 2
     bands = [("heights", terrain.heights)] + [(k, np.asarray(v, dtype=float)) for k, v in (layers or {}).items()]
     profile = dict(driver="GTiff", height=rows, width=cols, count=len(bands), dtype=dtype, nodata=np.nan,
-                   transform=from_origin(west, north, res, res), compress="deflate")
+                   transform=Affine(res, 0.0, west, 0.0, -res, north), compress="deflate")
     if crs:
         profile["crs"] = crs
     with rasterio.open(path, "w", **profile) as ds:

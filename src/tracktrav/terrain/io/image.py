@@ -4,7 +4,8 @@ A pixel value v of an image with maximum value V (255 or 65535) maps to
 ``z = z_min + v / V * (z_max - z_min)``. Image row 0 is the top of the picture = the largest y
 (north-up, as a map is drawn), so rows are flipped into the `Terrain`. Images written by
 `write_heightmap` carry their height range, resolution and origin in PNG text chunks and reserve
-value 0 for unknown cells, so they read back without options.
+value 0 for unknown cells, so they read back without options. Grey images stored as RGB(A) are
+accepted (R = G = B within 4 levels); pixels with alpha < 128 are unknown, as in grid_map.
 """
 
 from __future__ import annotations
@@ -48,14 +49,24 @@ def read_heightmap(path, *, height_range=None, resolution=None, origin=None) -> 
             img.load()
             info = dict(img.info)
             mode = img.mode
-            if mode in ("L", "LA", "P"):
-                alpha = np.asarray(img.getchannel("A")) if mode == "LA" else None
+            alpha = None
+            if mode in ("L", "LA", "P", "PA"):
+                if mode in ("LA", "PA") or (mode == "P" and "transparency" in info):
+                    alpha = np.asarray(img.convert("LA").getchannel("A"))
                 arr = np.asarray(img.convert("L"), dtype=np.float64)
                 vmax = 255.0
             elif mode in ("I;16", "I;16B", "I;16L", "I"):
                 arr = np.asarray(img, dtype=np.float64)
-                alpha = None
                 vmax = 65535.0
+            elif mode in ("RGB", "RGBA"):
+                rgb = np.asarray(img.convert("RGB"), dtype=np.float64)
+                if np.abs(rgb - rgb.mean(axis=2, keepdims=True)).max() > 4:
+                    raise InputError(f"{path}: a heightmap must be a greyscale image, got a colour {mode} image "
+                                     "(its R, G and B differ); convert it to greyscale first")
+                arr = rgb.mean(axis=2)
+                vmax = 255.0
+                if mode == "RGBA":
+                    alpha = np.asarray(img.getchannel("A"))
             else:
                 raise InputError(f"{path}: a heightmap must be a greyscale image (8-bit L or 16-bit I;16), got mode {mode}; "
                                  "convert it to greyscale first")
@@ -82,8 +93,8 @@ def read_heightmap(path, *, height_range=None, resolution=None, origin=None) -> 
     heights = z_min + arr / vmax * (z_max - z_min)
     if stored:
         heights[arr == 0] = np.nan
-    if alpha is not None:
-        heights[alpha == 0] = np.nan
+    if alpha is not None:  # as grid_map: pixels more than half transparent are unknown
+        heights[alpha < 128] = np.nan
     heights = heights[::-1]
     rows, cols = heights.shape
     if origin is None:

@@ -15,8 +15,8 @@ REQUIRED_KEYS = ("heights", "resolution", "origin")
 
 def read_npz(path: Path) -> Terrain:
     """Read a terrain `.npz`; every problem is an `InputError` naming the file."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
+    try:  # open the file here: np.load leaks its handle on a broken zip
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             missing = [k for k in REQUIRED_KEYS if k not in data.files]
             if missing:
                 raise InputError(
