@@ -1,7 +1,7 @@
 """Benchmark of the three costs (G, O, A) at the robot's scale. Prints medians; never a test.
 
 G: the `talos` underside sampled at 2 cm (`underside_samples(load_robot("talos"), 0.02)`) placed at
-random poses on a 10 m x 10 m, 0.05 m DEM with 5 cm roughness (target: <= 0.05 ms per state).
+random poses (track bottom on the highest cell under the footprint, small roll and pitch) on a 10 m x 10 m, 0.05 m DEM with 5 cm roughness (target: <= 0.05 ms per state).
 O: eq. 2 on one state and vectorised over 1e6 states. A: a dozen contacts around the footprint.
 
 Run:  .venv/bin/python bench/bench_costs.py [--states 200] [--runs 7]
@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from tracktrav.costs import (angle_stability, angle_stability_kernel, directed_hausdorff_grid, ground_clearance,
-                             orientation_cost)
+from tracktrav.costs import (angle_stability, angle_stability_kernel, directed_hausdorff_grid,
+                             directed_hausdorff_surface, ground_clearance, orientation_cost)
 from tracktrav.robot.geometry import underside_samples
 from tracktrav.robot.loading import load_robot
 from tracktrav.terrain import generators
@@ -67,14 +67,18 @@ def main():
     # compile (numba caches to disk; the first run of a fresh checkout compiles)
     s0 = states[0]
     ground_clearance(s0["world"], s0["vicinity"])
+    ground_clearance(s0["world"], s0["vicinity"], m_vic="cells")
     angle_stability(s0["contacts"], s0["com"])
     print(f"G: {len(samples)} underside points, DEM {terrain.shape[0]} x {terrain.shape[1]} at 0.05 m, "
           f"roughness 0.05 m")
 
     h, ox, oy = terrain.heights, float(terrain.origin[0]), float(terrain.origin[1])
     rows = [
-        ("G kernel, whole 10 m map", lambda s: directed_hausdorff_grid(s["world"], h, ox, oy, 0.05)),
-        ("G ground_clearance(), 0.9 m crop", lambda s: ground_clearance(s["world"], s["vicinity"])),
+        ("G surface kernel, whole 10 m map", lambda s: directed_hausdorff_surface(s["world"], h, ox, oy, 0.05)),
+        ("G cells kernel, whole 10 m map", lambda s: directed_hausdorff_grid(s["world"], h, ox, oy, 0.05)),
+        ("G ground_clearance() (surface), 0.9 m crop", lambda s: ground_clearance(s["world"], s["vicinity"])),
+        ("G ground_clearance(m_vic='cells'), 0.9 m crop",
+         lambda s: ground_clearance(s["world"], s["vicinity"], m_vic="cells")),
         ("O orientation_cost(), one state", lambda s: orientation_cost(s["roll"], s["pitch"], 0.01)),
         ("A angle_stability(), 10 contacts", lambda s: angle_stability(s["contacts"], s["com"])),
     ]
@@ -84,8 +88,9 @@ def main():
     for name, fn in rows:
         med, lo, hi = _median_ms(fn, states, args.runs)
         print(f"  {name:42s} median {med:8.4f} ms  (runs {lo:.4f} .. {hi:.4f})")
-    g = np.array([ground_clearance(s["world"], s["vicinity"]) for s in states])
-    print(f"  G values: median {np.median(g):.4f} m, range {g.min():.4f} .. {g.max():.4f}")
+    for m_vic in ("surface", "cells"):
+        g = np.array([ground_clearance(s["world"], s["vicinity"], m_vic=m_vic) for s in states])
+        print(f"  G values ({m_vic}): median {np.median(g):.4f} m, range {g.min():.4f} .. {g.max():.4f}")
 
     n = 1_000_000
     r, p, y = rng.normal(0, 0.2, (3, n))
@@ -96,8 +101,8 @@ def main():
         times.append(time.perf_counter() - t0)
     print(f"  O vectorised over {n} states: median {1e3 * np.median(times):.1f} ms "
           f"({1e9 * np.median(times) / n:.1f} ns per state)")
-    target = "met" if _median_ms(rows[1][1], states, args.runs)[0] <= 0.05 else "NOT met"
-    print(f"target G <= 0.05 ms: {target}")
+    target = "met" if _median_ms(rows[2][1], states, args.runs)[0] <= 0.05 else "NOT met"
+    print(f"target G (ground_clearance, default surface) <= 0.05 ms: {target}")
 
 
 if __name__ == "__main__":

@@ -2,17 +2,18 @@
 
     G = d_h(R, M_vic) = sup_{r in R} inf_{m in M_vic} |r - m|
 
-R are uniform samples of the robot base's surfaces that face the terrain (world frame), M_vic the
-3D cell centres ``(x_j, y_i, heights[i, j])`` of the known (finite) cells of the DEM around the
-robot. The search uses the grid: for each sample it starts at the cell nearest in (x, y) and
-visits square rings of cells around it, stopping as soon as a ring's smallest possible horizontal
-distance exceeds the best distance found so far, which makes the result exact. A sample whose best
-distance already falls at or below the running supremum is left early (it cannot raise it), and
-the sample whose nearest cell is farthest is searched first so that most samples are skipped
-outright (their nearest cell is already no farther than the supremum).
+R are uniform samples of the robot base's surfaces that face the terrain (world frame). M_vic, the
+DEM "in the vicinity of the robot", is either its triangulated surface (default; see
+`surface_distance`) or the 3D cell centres ``(x_j, y_i, heights[i, j])`` of its known cells (the
+paper's literal "points of the DEM"; `directed_hausdorff_grid`). On flat ground the first gives
+exactly the height of the underside; the second sqrt(h^2 + d^2), d <= resolution / sqrt(2) being a
+sample's horizontal offset from the nearest cell centre.
 
-Because M_vic holds cell centres, a sample at height h above flat ground gives sqrt(h^2 + d^2),
-with d its horizontal distance to the nearest cell centre (d <= resolution / sqrt(2)).
+Both searches use the grid: for each sample they start at the cell nearest in (x, y) and visit
+square rings of cells around it, stopping as soon as a ring's smallest possible horizontal distance
+exceeds the best distance found so far, which makes the result exact. A sample whose best distance
+already falls at or below the running supremum is left early (it cannot raise it), and the sample
+with the largest cheap upper bound is searched first so that most samples are skipped outright.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ import numpy as np
 from .._checks import check_positive
 from ..errors import InputError
 from ..terrain.dem import Terrain
-from ._checks import check_points3
+from ._checks import check_finite_points3, check_points3
+from .surface_distance import directed_hausdorff_surface
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -172,7 +174,7 @@ def directed_hausdorff_grid(points, heights, origin_x, origin_y, resolution, max
     return math.sqrt(sup2)
 
 
-def ground_clearance(points, terrain, *, max_radius=None) -> float:
+def ground_clearance(points, terrain, *, m_vic: str = "surface", max_radius=None) -> float:
     """Ground clearance G of the paper's eq. 1.
 
     Parameters
@@ -181,25 +183,37 @@ def ground_clearance(points, terrain, *, max_radius=None) -> float:
         Uniform samples of the robot base's terrain-facing surfaces in the world frame (for
         instance `tracktrav.robot.geometry.underside_samples` moved to the robot's pose).
     terrain : Terrain
-        The DEM; its finite cell centres are M_vic. Pass a crop around the robot to restrict the
-        vicinity, or use ``max_radius``.
+        The DEM. Pass a crop around the robot to restrict the vicinity, or use ``max_radius``.
+    m_vic : {"surface", "cells"}, optional
+        What M_vic is. ``"surface"`` (default): the DEM's triangulated surface
+        (`directed_hausdorff_surface`), so a sample h above flat ground is h away at any resolution.
+        ``"cells"``: the finite cell centres (`directed_hausdorff_grid`), the paper's literal "points
+        of the DEM"; a sample h above flat ground then counts sqrt(h^2 + d^2), d <= resolution / sqrt(2)
+        its horizontal offset from the nearest centre.
     max_radius : float, optional
-        Metres; a sample's vicinity is the cells within this horizontal distance. Default:
-        the whole terrain.
+        Metres; a sample's vicinity is the cells (squares) within this horizontal distance.
+        Default: the whole terrain.
 
     Returns
     -------
-    float, metres; NaN if some sample has no known cell within ``max_radius``.
+    float, metres; NaN if some sample has no known terrain within ``max_radius``.
 
     Raises
     ------
     InputError
         If ``points`` is not a non-empty (P, 3) array of finite numbers, ``terrain`` is not a
-        `Terrain` or ``max_radius`` is not a positive number.
+        `Terrain`, ``m_vic`` is not one of the two choices or ``max_radius`` is not a positive number.
     """
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a tracktrav Terrain, got {type(terrain).__name__}")
-    pts = check_points3(points, "points", allow_empty=False)
+    if m_vic not in _KERNELS:
+        raise InputError(f"m_vic must be 'surface' or 'cells', got {m_vic!r}")
+    pts = check_points3(points, "points", allow_empty=False, finite=False)
     radius = np.inf if max_radius is None else check_positive(max_radius, "max_radius")
-    return float(directed_hausdorff_grid(pts, terrain.heights, float(terrain.origin[0]),
-                                         float(terrain.origin[1]), float(terrain.resolution), radius))
+    g = _KERNELS[m_vic](pts, terrain.heights, terrain.origin[0], terrain.origin[1], terrain.resolution, radius)
+    if g != g:  # NaN: bad points (the kernels give NaN for them too) or no known terrain near a sample
+        check_finite_points3(pts, "points")
+    return float(g)
+
+
+_KERNELS = {"surface": directed_hausdorff_surface, "cells": directed_hausdorff_grid}

@@ -1,0 +1,227 @@
+"""Exact distances from points to the triangulated DEM surface, searched cell by cell (numba kernels).
+
+The surface: each square between four known cell centres (i, j), (i, j+1), (i+1, j), (i+1, j+1)
+is split along its diagonal from (i, j) to (i+1, j+1) into the triangles (00, 01, 11) and
+(00, 11, 10); a triangle with an unknown (NaN) corner is left out. On a plane the surface is the
+plane itself, so a sample h above flat ground is exactly h away, whatever the resolution.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _dot(ax, ay, az, bx, by, bz):
+    return ax * bx + ay * by + az * bz
+
+
+@numba.njit(cache=True, nogil=True)
+def point_triangle_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Squared distance from point p to the triangle (a, b, c), metres^2.
+
+    The closest point is found by the Voronoi regions of the triangle's vertices, edges and face
+    (Ericson, Real-Time Collision Detection, 2005, section 5.1.5).
+    """
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    acx, acy, acz = cx - ax, cy - ay, cz - az
+    apx, apy, apz = px - ax, py - ay, pz - az
+    d1 = _dot(abx, aby, abz, apx, apy, apz)
+    d2 = _dot(acx, acy, acz, apx, apy, apz)
+    if d1 <= 0.0 and d2 <= 0.0:  # vertex a
+        return _dot(apx, apy, apz, apx, apy, apz)
+    bpx, bpy, bpz = px - bx, py - by, pz - bz
+    d3 = _dot(abx, aby, abz, bpx, bpy, bpz)
+    d4 = _dot(acx, acy, acz, bpx, bpy, bpz)
+    if d3 >= 0.0 and d4 <= d3:  # vertex b
+        return _dot(bpx, bpy, bpz, bpx, bpy, bpz)
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:  # edge ab
+        v = d1 / (d1 - d3)
+        qx, qy, qz = apx - v * abx, apy - v * aby, apz - v * abz
+        return _dot(qx, qy, qz, qx, qy, qz)
+    cpx, cpy, cpz = px - cx, py - cy, pz - cz
+    d5 = _dot(abx, aby, abz, cpx, cpy, cpz)
+    d6 = _dot(acx, acy, acz, cpx, cpy, cpz)
+    if d6 >= 0.0 and d5 <= d6:  # vertex c
+        return _dot(cpx, cpy, cpz, cpx, cpy, cpz)
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:  # edge ac
+        w = d2 / (d2 - d6)
+        qx, qy, qz = apx - w * acx, apy - w * acy, apz - w * acz
+        return _dot(qx, qy, qz, qx, qy, qz)
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:  # edge bc
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        qx, qy, qz = bpx - w * (cx - bx), bpy - w * (cy - by), bpz - w * (cz - bz)
+        return _dot(qx, qy, qz, qx, qy, qz)
+    denom = 1.0 / (va + vb + vc)  # face
+    v = vb * denom
+    w = vc * denom
+    qx = apx - abx * v - acx * w
+    qy = apy - aby * v - acy * w
+    qz = apz - abz * v - acz * w
+    return _dot(qx, qy, qz, qx, qy, qz)
+
+
+@numba.njit(cache=True, nogil=True)
+def _square_dist2(px, py, pz, heights, i, j, origin_x, origin_y, resolution, r_max2, best2):
+    """min(best2, squared distance to the two triangles of square (i, j)); skips it by its bounding box."""
+    x0 = origin_x + j * resolution
+    x1 = origin_x + (j + 1) * resolution
+    y0 = origin_y + i * resolution
+    y1 = origin_y + (i + 1) * resolution
+    gx = max(0.0, max(x0 - px, px - x1))
+    gy = max(0.0, max(y0 - py, py - y1))
+    gh2 = gx * gx + gy * gy
+    if gh2 > r_max2 or gh2 >= best2:
+        return best2
+    h00 = heights[i, j]
+    h01 = heights[i, j + 1]
+    h10 = heights[i + 1, j]
+    h11 = heights[i + 1, j + 1]
+    lo = np.inf
+    hi = -np.inf
+    for h in (h00, h01, h10, h11):
+        if not math.isnan(h):
+            lo = min(lo, h)
+            hi = max(hi, h)
+    if lo == np.inf:
+        return best2
+    gz = max(0.0, max(lo - pz, pz - hi))
+    if gh2 + gz * gz >= best2:
+        return best2
+    if not (math.isnan(h00) or math.isnan(h11)):
+        if not math.isnan(h01):
+            best2 = min(best2, point_triangle_dist2(px, py, pz, x0, y0, h00, x1, y0, h01, x1, y1, h11))
+        if not math.isnan(h10):
+            best2 = min(best2, point_triangle_dist2(px, py, pz, x0, y0, h00, x1, y1, h11, x0, y1, h10))
+    return best2
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _own_square(px, py, origin_x, origin_y, inv, rows, cols):
+    """(row, col) of the square holding (x, y) (clipped to the grid) and the fractional position in it."""
+    fx = (px - origin_x) * inv
+    fy = (py - origin_y) * inv
+    sj = int(min(max(math.floor(fx), 0.0), cols - 2.0))
+    si = int(min(max(math.floor(fy), 0.0), rows - 2.0))
+    return si, sj, fx - sj, fy - si
+
+
+@numba.njit(cache=True, nogil=True)
+def _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2):
+    """Squared vertical distance to the surface straight below or above: an upper bound (inf if unknown)."""
+    rows, cols = heights.shape
+    si, sj, tx, ty = _own_square(px, py, origin_x, origin_y, 1.0 / resolution, rows, cols)
+    if tx < 0.0 or tx > 1.0 or ty < 0.0 or ty > 1.0:
+        return np.inf  # off the grid: no surface point straight below
+    h00 = heights[si, sj]
+    h11 = heights[si + 1, sj + 1]
+    if tx >= ty:
+        h01 = heights[si, sj + 1]
+        z = h00 + tx * (h01 - h00) + ty * (h11 - h01)
+    else:
+        h10 = heights[si + 1, sj]
+        z = h00 + ty * (h10 - h00) + tx * (h11 - h10)
+    if math.isnan(z):
+        return np.inf
+    return (pz - z) * (pz - z)
+
+
+@numba.njit(cache=True, nogil=True)
+def _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, stop2):
+    """Squared distance to the nearest known triangle whose square is within the radius; inf if none.
+
+    Visits square rings of squares around the one holding the point until a ring's smallest
+    possible horizontal distance reaches the best so far (exact), or the best is <= ``stop2``.
+    """
+    rows, cols = heights.shape
+    n_r, n_c = rows - 1, cols - 1
+    si, sj, tx, ty = _own_square(px, py, origin_x, origin_y, 1.0 / resolution, rows, cols)
+    # squares of ring k >= 1 lie at least (k - 1 + m) cells away horizontally
+    m = max(0.0, min(min(tx, 1.0 - tx), min(ty, 1.0 - ty)))
+    k_last = max(max(si, n_r - 1 - si), max(sj, n_c - 1 - sj))
+    best2 = np.inf
+    for k in range(k_last + 1):
+        if k >= 1:
+            lower = (k - 1 + m) * resolution
+            lower2 = lower * lower
+            if lower2 >= best2 or lower2 > r_max2:
+                break
+        i_lo = max(si - k, 0)
+        i_hi = min(si + k, n_r - 1)
+        j_lo = max(sj - k, 0)
+        j_hi = min(sj + k, n_c - 1)
+        for i in range(i_lo, i_hi + 1):
+            if i == si - k or i == si + k:
+                for j in range(j_lo, j_hi + 1):
+                    best2 = _square_dist2(px, py, pz, heights, i, j, origin_x, origin_y, resolution, r_max2, best2)
+            else:
+                if sj - k >= 0:
+                    best2 = _square_dist2(px, py, pz, heights, i, sj - k, origin_x, origin_y, resolution, r_max2,
+                                          best2)
+                if sj + k <= n_c - 1:
+                    best2 = _square_dist2(px, py, pz, heights, i, sj + k, origin_x, origin_y, resolution, r_max2,
+                                          best2)
+        if best2 <= stop2:
+            break
+    return best2
+
+
+@numba.njit(cache=True, nogil=True)
+def directed_hausdorff_surface(points, heights, origin_x, origin_y, resolution, max_radius=np.inf):
+    """Directed Hausdorff distance from ``points`` to the triangulated DEM surface (numba kernel).
+
+    Callable from Python and from other ``numba.njit`` code (serial; no allocation). Two passes:
+    the sample with the largest vertical gap to the surface is searched exactly first; every
+    sample whose vertical gap (an upper bound of its distance) is no larger than the running
+    supremum is then skipped, the others searched with early exit.
+
+    Parameters
+    ----------
+    points : ndarray of shape (P, 3), float64, metres, world frame
+    heights : ndarray of shape (rows, cols), float64, metres (rows, cols >= 2; NaN = unknown)
+    origin_x, origin_y : float, metres
+        World (x, y) of the centre of cell [0, 0].
+    resolution : float, metres (> 0)
+    max_radius : float, metres, optional
+        Only squares within this horizontal distance of a sample count as its vicinity.
+
+    Returns
+    -------
+    float, metres. NaN if ``points`` is empty or not finite, or a sample has no known triangle
+    within ``max_radius``.
+    """
+    rows, cols = heights.shape
+    n_points = points.shape[0]
+    if n_points == 0 or rows < 2 or cols < 2:
+        return np.nan
+    r_max2 = max_radius * max_radius
+    first = 0
+    first_gap = -1.0
+    for p in range(n_points):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
+            return np.nan
+        u2 = _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2)
+        if u2 > first_gap:
+            first_gap = u2
+            first = p
+    sup2 = _min_surface_dist2(points[first, 0], points[first, 1], points[first, 2], heights, origin_x, origin_y,
+                              resolution, r_max2, -1.0)
+    if sup2 == np.inf:
+        return np.nan
+    for p in range(n_points):
+        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
+        if _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2) <= sup2:
+            continue
+        best2 = _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, sup2)
+        if best2 == np.inf:
+            return np.nan
+        if best2 > sup2:
+            sup2 = best2
+    return math.sqrt(sup2)
