@@ -328,3 +328,24 @@ def test_bad_m_vic_is_rejected():
 def test_bad_max_radius_is_rejected(radius):
     with pytest.raises(InputError, match=r"max_radius"):
         ground_clearance(np.zeros((2, 3)), _flat(), max_radius=radius)
+
+
+# ----------------------------------------------------------------------------------- real terrain
+def test_real_heightmap_matches_brute_force(shared_data):
+    """grid_map's demo heightmap (ANYbotics/grid_map, grid_map_demos/data/terrain.png, BSD-3-Clause)."""
+    pytest.importorskip("PIL")
+    from tracktrav.robot.geometry import underside_samples
+    from tracktrav.robot.loading import load_robot
+    from tracktrav.terrain.io.image import read_heightmap
+    from tracktrav.transforms import matrix_from_rpy
+
+    terrain = read_heightmap(shared_data / "gridmap" / "terrain.png", height_range=(0.0, 1.0), resolution=0.05)
+    rng = np.random.default_rng(21)
+    samples, _ = underside_samples(load_robot("talos"), 0.04)
+    for _ in range(3):
+        x, y = rng.uniform(-8, 8, 2)
+        patch = terrain.crop(x, y, 0.6)
+        z = float(np.nanmax(patch.heights)) + 0.07
+        world = samples @ matrix_from_rpy(0.0, 0.0, rng.uniform(-np.pi, np.pi)).T + np.array([x, y, z])
+        assert ground_clearance(world, patch) == pytest.approx(_brute_surface(world, patch), abs=1e-12)
+        assert _cells(world, patch) == pytest.approx(_brute(world, patch), abs=1e-12)
