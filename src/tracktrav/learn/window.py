@@ -44,13 +44,6 @@ def wrap_angle(a):
     return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 
 
-def _sat(values: np.ndarray) -> np.ndarray:
-    """Summed-area table with a zero first row and column: sat[i, j] = sum(values[:i, :j])."""
-    out = np.zeros((values.shape[0] + 1, values.shape[1] + 1))
-    np.cumsum(np.cumsum(values, axis=0), axis=1, out=out[1:, 1:])
-    return out
-
-
 class WindowMeasurer:
     """Summed-area tables of one terrain; call `measure` for batches of states.
 
@@ -70,13 +63,18 @@ class WindowMeasurer:
         known = np.isfinite(h)
         # Heights about the mean keep the moments well conditioned on DEMs far above zero.
         self._z0 = float(np.nanmean(h))
+        rows, cols = h.shape
         z = np.where(known, h - self._z0, 0.0)
         m = known.astype(float)
-        rows, cols = h.shape
-        j = np.broadcast_to(np.arange(cols, dtype=float), (rows, cols))
-        i = np.broadcast_to(np.arange(rows, dtype=float)[:, None], (rows, cols))
-        self._tables = np.stack([_sat(v) for v in (m, j * m, i * m, j * j * m, i * j * m, i * i * m,
-                                                   z, j * z, i * z, z * z)])
+        j = np.arange(cols, dtype=float)[None, :]
+        i = np.arange(rows, dtype=float)[:, None]
+        # Summed-area tables with a zero first row and column: T[k, r, c] = sum(values_k[:r, :c]).
+        tables = np.zeros((10, rows + 1, cols + 1))
+        for k, values in enumerate((m, j * m, i * m, j * j * m, i * j * m, i * i * m, z, j * z, i * z, z * z)):
+            tables[k, 1:, 1:] = values
+        np.cumsum(tables, axis=1, out=tables)
+        np.cumsum(tables, axis=2, out=tables)
+        self._tables = tables
 
     def measure(self, x, y, yaw) -> WindowFeatures:
         """Features of the windows centred on the cells nearest (x, y).
@@ -116,16 +114,18 @@ class WindowMeasurer:
         svz = res * (siz - if_ * sz)
         full = (2 * half + 1) ** 2
         ok = inside & (n >= max(3.0, MIN_KNOWN_FRACTION * full))
-        # Solve [[suu suv su] [suv svv sv] [su sv n]] (a b c) = (suz svz sz) by Cramer's rule.
+        # Solve the symmetric normal equations [[suu suv su] [suv svv sv] [su sv n]] (a b c) = (suz svz sz)
+        # in closed form (cofactors).
+        c11, c12, c13 = svv * n - sv * sv, su * sv - suv * n, suv * sv - su * svv
+        c22, c23, c33 = suu * n - su * su, suv * su - suu * sv, suu * svv - suv * suv
+        det = suu * c11 + suv * c12 + su * c13
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ok &= np.abs(det) > 1e-9 * np.abs(suu * svv * n)
+            inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), np.nan)
+        a = (c11 * suz + c12 * svz + c13 * sz) * inv
+        b = (c12 * suz + c22 * svz + c23 * sz) * inv
+        c = (c13 * suz + c23 * svz + c33 * sz) * inv
         nn = np.where(ok, n, 1.0)
-        A = np.stack([np.stack([suu, suv, su], -1), np.stack([suv, svv, sv], -1), np.stack([su, sv, nn], -1)], -2)
-        A[~ok] = np.eye(3)
-        rhs = np.stack([suz, svz, sz], -1)
-        det = np.linalg.det(A)
-        ok &= np.abs(det) > 1e-12 * np.abs(A).max(axis=(1, 2)) ** 3
-        A[~ok] = np.eye(3)
-        coef = np.linalg.solve(A, rhs[..., None])[..., 0]
-        a, b, c = coef[:, 0], coef[:, 1], coef[:, 2]
         ss_res = szz - (a * suz + b * svz + c * sz)
         nan = np.where(ok, 0.0, np.nan)
         slope = np.arctan(np.hypot(a, b)) + nan

@@ -1,0 +1,114 @@
+"""Benchmarks of the learning loop: prediction cost per state, and samples/s per engine and worker count.
+
+    .venv/bin/python bench/bench_learn.py                  # everything, small counts
+    .venv/bin/python bench/bench_learn.py --only predict
+    .venv/bin/python bench/bench_learn.py --physics-samples 200 --qs-samples 1024 --repeats 3
+
+Prints medians over ``--repeats`` runs and names the machine. Engine figures: ``samples/s`` is the
+steady rate once the workers are up (what 5,000 samples cost is 5000 / rate + the start-up), and
+``start s`` is the engine start-up (process pool spawn or ``ray.init``) plus the first chunk's
+imports/JIT. Nothing here is a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import statistics
+import tempfile
+import time
+import warnings
+
+import numpy as np
+
+import tracktrav
+from tracktrav.learn import learn, predict
+from tracktrav.learn.predict import OutOfRangeWarning
+from tracktrav.learn.run import generate
+from tracktrav.learn.window import WindowMeasurer
+from tracktrav.terrain import generators
+
+
+def machine() -> str:
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, {platform.platform()}"
+
+
+def bench_predict(robot, repeats: int, n: int = 10_000) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        model = learn(robot, tmp, 600, evaluator="synthetic", workers=1, figure=False).model
+    terrain = generators.rough(20.0, 0.05, roughness=0.08, correlation_length=0.3, slope=math.radians(12), rng=1)
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-9, 9, n), rng.uniform(-9, 9, n)
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    warnings.simplefilter("ignore", OutOfRangeWarning)
+    predict(model, terrain, x[:10], y[:10], yaw[:10])
+    full, reuse, tables = [], [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        predict(model, terrain, x, y, yaw)
+        full.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        m = WindowMeasurer(terrain, model.window_half_size)
+        tables.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        predict(model, terrain, x, y, yaw, measurer=m)
+        reuse.append(time.perf_counter() - t0)
+    print(f"predict, batch of {n} states on a {terrain.shape[1]}x{terrain.shape[0]} DEM, "
+          f"{len(model.targets)} targets, degree <= {int(model.powers.sum(axis=1).max())}:")
+    print(f"  with the summed-area tables built in the call: {statistics.median(full) / n * 1e6:8.2f} us/state")
+    print(f"  tables built once ({statistics.median(tables) * 1e3:.1f} ms), then:  "
+          f"{statistics.median(reuse) / n * 1e6:8.2f} us/state   (target <= 10 us/state)")
+
+
+def bench_engine(robot, method: str, engine: str, workers: int, samples: int, repeats: int) -> tuple[float, float]:
+    rates, starts = [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            _, stats = generate(robot, tmp, samples, method=method, engine=engine, workers=workers,
+                                chunk_size=max(8, samples // (4 * workers)))
+            wall = time.perf_counter() - t0
+        rates.append(stats.samples_per_s)
+        starts.append(wall - stats.seconds)
+    return statistics.median(rates), statistics.median(starts)
+
+
+def bench_engines(robot, methods: dict[str, int], engines, worker_counts, repeats: int) -> None:
+    print(f"{'method':<12}{'engine':<8}{'workers':>8}{'samples':>9}{'samples/s':>12}{'start s':>9}"
+          f"{'5000 samples, s':>17}")
+    for method, samples in methods.items():
+        target = 10.0 if method == "physics" else 1.0
+        for engine in engines:
+            for workers in worker_counts:
+                try:
+                    rate, start = bench_engine(robot, method, engine, workers, samples, repeats)
+                except tracktrav.TracktravError as exc:
+                    print(f"{method:<12}{engine:<8}{workers:>8}  skipped: {exc}")
+                    continue
+                print(f"{method:<12}{engine:<8}{workers:>8}{samples:>9}{rate:>12.1f}{start:>9.1f}"
+                      f"{5000 / rate + start:>17.1f}   (target <= {target:g} s)", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--robot", default="talos")
+    parser.add_argument("--only", choices=["predict", "engines"], default=None)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--physics-samples", type=int, default=48)
+    parser.add_argument("--qs-samples", type=int, default=128)
+    parser.add_argument("--workers", type=int, nargs="+", default=sorted({1, os.cpu_count() or 1}))
+    parser.add_argument("--engines", nargs="+", default=["local", "ray"])
+    args = parser.parse_args()
+    robot = tracktrav.Robot.load(args.robot)
+    print(f"machine: {machine()}; Python {platform.python_version()}; robot {robot.name}")
+    if args.only in (None, "predict"):
+        bench_predict(robot, args.repeats)
+    if args.only in (None, "engines"):
+        bench_engines(robot, {"quasistatic": args.qs_samples, "physics": args.physics_samples}, args.engines,
+                      args.workers, args.repeats)
+
+
+if __name__ == "__main__":
+    main()
