@@ -36,8 +36,10 @@ PENALTY = 1.0e6
 LAMBDA0, LAMBDA_MIN, LAMBDA_MAX = 1.0e4, 1.0e-3, 1.0e13
 #: the pose solve stops when an accepted step moves no sample more than this (scaled norm), m.
 STEP_TOL = 1.0e-6
-#: a sample within this gap of the terrain after articulation is a contact, m.
-CONTACT_GAP = 0.003
+#: a sample within this gap of the terrain after articulation is a contact, m (the solve leaves
+#: its support samples at gap 0, flippers within flipper_tolerance of contact: 1 mm catches them
+#: without widening the support polygon with the wheel-arc samples next to the lowest point).
+CONTACT_GAP = 0.001
 #: extra terrain (m) beyond the robot's reach that must be known around the state.
 FOOTPRINT_MARGIN = 0.05
 

@@ -1,0 +1,204 @@
+"""Quasi-static stabiliser: analytic oracles on planes, Algorithm 2 on flat ground, non-penetration
+checked with the robot's own kinematics, batch == single, invalid states and bad input."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tracktrav.costs import angle_stability, orientation_cost
+from tracktrav.errors import InputError
+from tracktrav.options import AssessOptions
+from tracktrav.quasistatic import assess_batch, assess_one
+from tracktrav.quasistatic.samples import build_arrays
+from tracktrav.robot.geometry import body_poses
+from tracktrav.robot.model import RobotModel
+from tracktrav.terrain import generators as gen
+from tracktrav.terrain.dem import Terrain
+from tracktrav.transforms import matrix_from_rpy, rot_z
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return RobotModel.load("talos")
+
+
+def plane_pose(slope, aspect, yaw):
+    """(roll, pitch) of a body lying flat on a plane of ``slope`` rising toward ``aspect``."""
+    n = np.array([-np.tan(slope) * np.cos(aspect), -np.tan(slope) * np.sin(aspect), 1.0])
+    n_local = rot_z(-yaw) @ (n / np.linalg.norm(n))
+    return np.arcsin(-n_local[1]), np.arctan2(n_local[0], n_local[2])
+
+
+def min_gap(terrain, robot, a) -> tuple[float, float]:
+    """Smallest vertical gaps (chassis and tracks, flippers) of the robot's surface samples over
+    the terrain, placed with `body_poses` (not the solver's kinematics)."""
+    arrays = build_arrays(robot, "fine")
+    names = ["chassis"] + [t.name for t in robot.bogie_tracks] + [f.name for f in robot.flippers]
+    poses = body_poses(robot, a.bogie_angles, a.flipper_angles)
+    R = matrix_from_rpy(a.roll, a.pitch, a.yaw)
+    gaps = []
+    for k, name in enumerate(names):
+        Rb, pb = poses[name]
+        world = (arrays.pts[arrays.body == k] @ Rb.T + pb) @ R.T + (a.x, a.y, a.z)
+        gaps.append(world[:, 2] - terrain.height_at(world[:, 0], world[:, 1]))
+    nb = 1 + len(robot.bogie_tracks)
+    return float(np.min(np.concatenate(gaps[:nb]))), float(np.min(np.concatenate(gaps[nb:])))
+
+
+@pytest.mark.parametrize("slope_deg, yaw_deg", [(0, 0), (10, 0), (20, 0), (15, 90), (25, 45), (12, -150)])
+def test_plane_pose_is_analytic(talos, slope_deg, yaw_deg):
+    slope, yaw = np.radians(slope_deg), np.radians(yaw_deg)
+    terrain = gen.plane(4.0, 0.05, slope=slope)
+    a = assess_one(terrain, talos, 0.0, 0.0, yaw)
+    roll, pitch = plane_pose(slope, 0.0, yaw)
+    # the track bottoms (0.07 m below the base frame) lie on the plane
+    assert a.z == pytest.approx(0.07 / np.cos(slope), abs=2e-4)
+    assert np.degrees(a.roll) == pytest.approx(np.degrees(roll), abs=0.02)
+    assert np.degrees(a.pitch) == pytest.approx(np.degrees(pitch), abs=0.02)
+    np.testing.assert_allclose(a.bogie_angles, 0.0, atol=1e-4)
+    assert a.converged and a.steps >= 1
+    assert (a.method, a.drift_modelled, a.dx, a.dy, a.dyaw) == ("quasistatic", False, 0.0, 0.0, 0.0)
+    assert a.O == pytest.approx(orientation_cost(a.roll, a.pitch, 0.0, (1, 1, 1)), abs=1e-12)
+
+
+def test_facing_up_a_slope_gives_negative_pitch(talos):
+    a = assess_one(gen.plane(4.0, 0.05, slope=np.radians(20)), talos, 0.0, 0.0, 0.0)
+    assert np.degrees(a.pitch) == pytest.approx(-20.0, abs=0.02)
+
+
+def test_flat_ground_flippers_touch_at_the_tangent_angle(talos):
+    a = assess_one(gen.plane(4.0, 0.05), talos, 0.0, 0.0, 0.0)
+    f = talos.flippers[0]
+    # tip wheel bottom reaches the ground (0.07 m below the axle): L sin(alpha) + r_tip = 0.07
+    expected = np.arcsin((0.07 - f.radius_tip) / f.length)
+    np.testing.assert_allclose(a.flipper_angles, expected, atol=AssessOptions().flipper_tolerance)
+    assert a.flipper_in_contact.all() and not a.flipper_at_limit.any()
+    # costs come from the costs layer on this state's contacts and centre of mass
+    stab = angle_stability(a.contacts, a.com)
+    assert a.A == pytest.approx(stab.A, abs=1e-12)
+    np.testing.assert_allclose(a.support_polygon, stab.polygon)
+    # the whole robot's centre of mass: flippers moved down with their tips
+    assert a.com[2] < 0.07 + 0.04
+    assert abs(a.com[0]) < 1e-9 and abs(a.com[1]) < 1e-9
+
+
+def test_paper_steps_without_bisection(talos):
+    a = assess_one(gen.plane(4.0, 0.05), talos, 0.0, 0.0, 0.0, AssessOptions(flipper_tolerance=None))
+    f = talos.flippers[0]
+    # the first Delta-alpha step that collides: start + 18 * 2 deg = 6 deg (contact at 5.38 deg)
+    np.testing.assert_allclose(np.degrees(a.flipper_angles), np.degrees(f.start) + 18 * 2.0, atol=1e-9)
+
+
+def test_flippers_stop_at_their_limit_before_contact(talos):
+    # limits below the flat-ground contact angle (5.38 deg): Algorithm 2 stops at the limit
+    flippers = tuple(replace(f, limits=(f.limits[0], np.radians(3.0))) for f in talos.flippers)
+    robot = replace(talos, flippers=flippers)
+    a = assess_one(gen.plane(4.0, 0.05), robot, 0.0, 0.0, 0.0)
+    assert a.flipper_at_limit.all() and not a.flipper_in_contact.any()
+    np.testing.assert_allclose(a.flipper_angles, np.radians(3.0))
+
+
+@pytest.mark.parametrize("kind, params, state", [
+    ("step", dict(height=0.15, position=0.4), (0.0, 0.0, 0.0)),
+    ("stairs", dict(start=0.0), (0.3, 0.0, 0.0)),
+    ("rough", dict(roughness=0.06, correlation_length=0.2, rng=7), (0.2, -0.1, 0.7)),
+    ("rough", dict(roughness=0.12, correlation_length=0.4, rng=8), (-0.3, 0.2, 2.1)),
+])
+def test_rest_pose_touches_without_penetrating(talos, kind, params, state):
+    terrain = gen.make(kind, size=4.0, resolution=0.05, **params)
+    a = assess_one(terrain, talos, *state)
+    assert a.converged
+    base, flippers = min_gap(terrain, talos, a)
+    assert min(base, flippers) <= 1e-4  # the pose touches the ground
+    assert base >= -1e-9  # chassis and tracks never penetrate
+    # a flipper in contact stops at the first colliding angle, bracketed to flipper_tolerance
+    reach = max(f.length + f.radius_tip for f in talos.flippers)
+    assert flippers >= -AssessOptions().flipper_tolerance * reach
+    assert len(a.contacts) >= 3
+    assert a.bogie_angles[0] == pytest.approx(-a.bogie_angles[1])  # the differential
+    lo, hi = talos.tracks[0].bogie.limits
+    assert lo - 1e-12 <= a.bogie_angles[0] <= hi + 1e-12
+
+
+def test_rigid_tracks_robot(talos):
+    scout = RobotModel.load("scout")
+    a = assess_one(gen.plane(4.0, 0.05, slope=np.radians(10)), scout, 0.0, 0.0, 0.0)
+    assert a.bogie_angles.shape == (0,)
+    assert a.z == pytest.approx(0.08 / np.cos(np.radians(10)), abs=2e-4)
+    assert np.degrees(a.pitch) == pytest.approx(-10, abs=0.02)
+
+
+def test_batch_matches_single_and_is_deterministic(talos):
+    terrain = gen.rough(4.0, 0.05, roughness=0.05, correlation_length=0.25, rng=3)
+    rng = np.random.default_rng(11)
+    states = np.column_stack([rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.uniform(-np.pi, np.pi, 12)])
+    b1 = assess_batch(terrain, talos, states)
+    b2 = assess_batch(terrain, talos, states[::-1])
+    assert b1.valid.all() and b1.method == "quasistatic" and not b1.drift_modelled
+    for i in (0, 5, 11):
+        a = assess_one(terrain, talos, *states[i])
+        for name in ("z", "roll", "pitch", "G", "O", "A"):
+            assert getattr(b1, name)[i] == getattr(a, name)
+        np.testing.assert_array_equal(b1.flipper_angles[i], a.flipper_angles)
+        np.testing.assert_array_equal(b1.com[i], a.com)
+        np.testing.assert_allclose(angle_stability(b1.contacts[i], a.com).polygon, a.support_polygon)
+    np.testing.assert_array_equal(b1.z, b2.z[::-1])
+    np.testing.assert_array_equal(b1.A, b2.A[::-1])
+    np.testing.assert_array_equal(b1.dx, 0.0)
+
+
+def test_coarse_sampling_agrees_with_fine(talos):
+    terrain = gen.rough(4.0, 0.05, roughness=0.05, correlation_length=0.3, rng=5)
+    rng = np.random.default_rng(2)
+    states = np.column_stack([rng.uniform(-1, 1, 16), rng.uniform(-1, 1, 16), rng.uniform(-np.pi, np.pi, 16)])
+    fine = assess_batch(terrain, talos, states, sampling="fine")
+    coarse = assess_batch(terrain, talos, states, sampling="coarse")
+    for name, tol in (("roll", np.radians(0.5)), ("pitch", np.radians(0.5)), ("z", 0.005)):
+        diff = np.abs(getattr(fine, name) - getattr(coarse, name))
+        assert np.median(diff) < tol / 2 and diff.max() < 4 * tol, name
+
+
+def test_invalid_states_are_flagged_not_raised(talos):
+    t = gen.plane(4.0, 0.05)
+    h = t.heights.copy()
+    h[30:34, 50:54] = np.nan  # a hole near (0.5, -0.5)
+    terrain = Terrain(h, 0.05, t.origin)
+    states = [(0.0, 1.0, 0.0), (1.9, 0.0, 0.0), (0.5, -0.5, 0.3), (np.nan, 0.0, 0.0), (30.0, 30.0, 0.0)]
+    b = assess_batch(terrain, talos, states)
+    assert b.valid.tolist() == [True, False, False, False, False]
+    assert b.reason[0] == ""
+    assert "off map" in b.reason[1] and "off map" in b.reason[4]
+    assert "NaN cells" in b.reason[2]
+    assert "non-finite" in b.reason[3]
+    assert np.isnan(b.z[1:]).all() and np.isnan(b.flipper_angles[1:]).all()
+    assert not b.converged[1:].any() and not b.flipper_in_contact[1:].any()
+    assert len(b.contacts[0]) >= 3 and all(len(c) == 0 for c in b.contacts[1:])
+
+
+def test_keep_contacts_false_and_empty_batch(talos):
+    terrain = gen.plane(4.0, 0.05)
+    b = assess_batch(terrain, talos, [(0.0, 0.0, 0.0)], keep_contacts=False)
+    assert b.valid.all() and len(b.contacts[0]) == 0 and np.isfinite(b.A[0])
+    empty = assess_batch(terrain, talos, np.zeros((0, 3)))
+    assert len(empty) == 0
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda t, r: assess_one("terrain.npz", r, 0, 0, 0), "terrain must be a tracktrav Terrain, got str"),
+    (lambda t, r: assess_one(t, "talos", 0, 0, 0), "robot must be a tracktrav RobotModel, got str"),
+    (lambda t, r: assess_one(t, r, 0, 0, 0, options={"x": 1}), "options must be a tracktrav AssessOptions"),
+    (lambda t, r: assess_one(t, r, 0, 0, 0, sampling="medium"), "sampling must be one of coarse, fine, got 'medium'"),
+    (lambda t, r: assess_one(t, r, float("nan"), 0, 0), "x must be finite"),
+    (lambda t, r: assess_one(t, r, 0, "a", 0), "y must be a number"),
+    (lambda t, r: assess_one(t, r, 1.9, 0, 0), "cannot be assessed: off map"),
+    (lambda t, r: assess_batch(t, r, np.zeros((4, 2))), "states must have shape (N, 3) of (x, y, yaw), got shape (4, 2)"),
+    (lambda t, r: assess_batch(t, r, [(0, 0, 0)], sampling=3), "sampling must be one of coarse, fine, got 3"),
+])
+def test_bad_input_messages(talos, call, message):
+    terrain = gen.plane(4.0, 0.05)
+    with pytest.raises(InputError) as err:
+        call(terrain, talos)
+    assert message in str(err.value)
