@@ -32,9 +32,10 @@ def test_assess_json_is_exactly_one_object(capsys, dem):
     assert data["costs"]["O"] < 1e-4 and len(data["flippers"]) == 4
 
 
-def test_assess_table(capsys, dem):
-    code, out, _ = run(capsys, "assess", dem, "--robot", "scout", "--x", 0, "--y", 0)
+def test_assess_table_and_picture(capsys, dem, tmp_path):
+    code, out, _ = run(capsys, "assess", dem, "--robot", "scout", "--x", 0, "--y", 0, "--png", tmp_path / "s.png")
     assert code == 0 and "costs  G" in out and "front_left" in out
+    assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_demo_prints_a_table(capsys):
