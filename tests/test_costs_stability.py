@@ -68,8 +68,16 @@ def test_polygon_keeps_the_real_heights():
 def test_duplicates_closer_than_a_millimetre_are_merged():
     rng = np.random.default_rng(1)
     pts = _rectangle(extra=False)
-    noisy = np.vstack([pts, pts + rng.uniform(-0.0005, 0.0005, pts.shape) / np.sqrt(3)])
+    jitter = rng.uniform(-0.0007, 0.0007, pts.shape)
+    jitter[:, 2] = np.abs(jitter[:, 2])  # above the originals: the lowest of each pair stands for it
+    noisy = np.vstack([pts + jitter, pts])
     np.testing.assert_array_equal(support_polygon(noisy), support_polygon(pts))
+
+
+def test_a_vertical_stack_of_contacts_counts_once_by_its_lowest():
+    pts = _rectangle(extra=False)
+    stacked = np.vstack([pts[:2], pts[2] + [0.0003, 0.0, 0.05], pts[2], pts[3], pts[0] + [0.0, 0.0, 0.08]])
+    np.testing.assert_array_equal(support_polygon(stacked), support_polygon(pts))
 
 
 def test_two_distinct_points_make_a_segment_with_two_axes():

@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import InputError
 from ._checks import check_points3, check_vector3
 
-#: Contacts closer than this (metres, 3D) are one support point.
+#: Contacts closer than this (metres, seen from above) are one support point: the lowest of them.
 MERGE_DISTANCE = 1e-3
 #: Turns (m^2, twice the signed triangle area) at or below this count as collinear in the hull.
 _COLLINEAR = 1e-12
@@ -59,8 +59,9 @@ def _turn(contacts, o, a, b):
 def support_polygon_kernel(contacts, n_contacts, out_index):
     """Support polygon of the first ``n_contacts`` contacts (numba kernel).
 
-    Contacts with a non-finite coordinate are skipped; contacts within `MERGE_DISTANCE` of an
-    earlier one are merged into it. Andrew's monotone chain on (x, y); collinear points are dropped.
+    Contacts with a non-finite coordinate are skipped; a contact within `MERGE_DISTANCE` of an
+    earlier one horizontally is merged with it, the lower of the two standing for both (a near-
+    vertical axis between them would have no meaningful force angle). Andrew's monotone chain on (x, y); collinear points are dropped.
     Cost O(K^2) in the number of contacts K (insertion sort, duplicate scan); one scratch array.
 
     Parameters
@@ -89,9 +90,11 @@ def support_polygon_kernel(contacts, n_contacts, out_index):
         duplicate = False
         for q in range(kept):
             o = work[q]
-            dx, dy, dz = x - contacts[o, 0], y - contacts[o, 1], z - contacts[o, 2]
-            if dx * dx + dy * dy + dz * dz < MERGE_DISTANCE * MERGE_DISTANCE:
+            dx, dy = x - contacts[o, 0], y - contacts[o, 1]
+            if dx * dx + dy * dy < MERGE_DISTANCE * MERGE_DISTANCE:
                 duplicate = True
+                if z < contacts[o, 2]:
+                    work[q] = c  # a stack seen from above: the lowest contact supports
                 break
         if not duplicate:
             work[kept] = c
@@ -256,8 +259,9 @@ def support_polygon(contacts) -> np.ndarray:
     -------
     ndarray of shape (M, 3), metres: vertices of the convex hull of the contacts' horizontal
     projections, counter-clockwise seen from above, starting at the smallest (x, y), each with its
-    real 3D coordinates. Contacts closer than 1 mm are merged and collinear points dropped. Two
-    distinct points (or all collinear) give a segment (M = 2); fewer give M = 0.
+    real 3D coordinates. Collinear points are dropped. Two
+    distinct points (or all collinear) give a segment (M = 2); fewer give M = 0. Contacts closer
+    than 1 mm seen from above count once, by the lowest of them.
 
     Raises
     ------
