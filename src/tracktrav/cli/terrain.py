@@ -102,7 +102,7 @@ def import_(
     min_points: int = typer.Option(1, help="cloud: cells with fewer points are unknown"),
     method: str = typer.Option("bin", help="cloud: bin (binning) or svm (one-class SVM surface, the paper's)"),
     svm_nu: float = typer.Option(0.05, help="svm: slack nu in (0, 1]"),
-    svm_sigma: float = typer.Option(0.1, help="svm: Gaussian kernel width, m"),
+    svm_sigma: float = typer.Option(0.2, help="svm: Gaussian kernel width, m"),
     svm_surface: str = typer.Option("mid", help="svm: mid (middle of the level-set shell) or top"),
     svm_max_points: int = typer.Option(3000, help="svm: points fitted (random subsample)"),
     seed: int = typer.Option(0, help="svm: subsample seed"),

@@ -41,7 +41,7 @@ class SvmSurface:
     n_fitted: int
 
 
-def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.1, voxel: float | None = None,
+def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.2, voxel: float | None = None,
                 max_points: int = 3000, max_voxels: int = 2_000_000, max_evaluations: int = 150_000,
                 rng=None) -> SvmSurface:
     """Fit a one-class SVM (Gaussian kernel) to the cloud and extract its zero-level set.
@@ -55,8 +55,8 @@ def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.1, voxel: float | 
     sigma : float
         Kernel width, metres: k(a, b) = exp(-|a - b|^2 / (2 sigma^2)).
     voxel : float, optional
-        Marching-cubes voxel size, metres; default sigma / 3, coarsened until the grid has at
-        most ``max_voxels`` voxels.
+        Marching-cubes voxel size in x and y, metres (z is sampled 5 times finer: the positive
+        region is a thin shell); default sigma / 2, coarsened until the bounds below hold.
     max_points : int
         At most this many points are fitted (a random subsample without replacement).
     max_voxels, max_evaluations : int
@@ -97,18 +97,21 @@ def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.1, voxel: float | 
 
     lo = local.min(axis=0) - 2 * sigma
     hi = local.max(axis=0) + 2 * sigma
-    step = check_positive(voxel, "voxel") if voxel is not None else sigma / 3
+    # the positive region is a thin shell about the surface: sample z finer than x and y
+    step_xy = check_positive(voxel, "voxel") if voxel is not None else sigma / 2
     tree = cKDTree(local)
     while True:
-        while np.prod(np.ceil((hi - lo) / step) + 1) > max_voxels:
-            step *= 1.25
-        axes = [np.arange(lo[k], hi[k] + step, step) for k in range(3)]
+        steps = np.array([step_xy, step_xy, step_xy / 5])
+        if np.prod(np.ceil((hi - lo) / steps) + 1) > max_voxels:
+            step_xy *= 1.25
+            continue
+        axes = [np.arange(lo[k], hi[k] + steps[k], steps[k]) for k in range(3)]
         shape = tuple(len(a) for a in axes)
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         near = tree.query(grid, k=1, distance_upper_bound=3 * sigma, workers=-1)[0] < np.inf
         if near.sum() <= max_evaluations:
             break
-        step *= 1.25
+        step_xy *= 1.25
     values = np.full(len(grid), np.nan)
     if near.any():
         values[near] = model.decision_function(grid[near])
@@ -119,12 +122,12 @@ def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.1, voxel: float | 
     volume = np.pad(volume, 1, mode="constant", constant_values=floor)
     if not (volume.max() > 0 > volume.min()):
         raise InputError(f"the SVM's zero-level set is empty (sigma={sigma:g} m, nu={nu:g}); try a larger sigma")
-    verts, faces, _, _ = measure.marching_cubes(volume, level=0.0, spacing=(step, step, step))
-    verts = verts + (lo - step) + centre
+    verts, faces, _, _ = measure.marching_cubes(volume, level=0.0, spacing=tuple(steps))
+    verts = verts + (lo - steps) + centre
     return SvmSurface(verts, faces.astype(np.int64), int(len(model.support_)), int(len(pts)))
 
 
-def dem_from_points_svm(points, resolution: float, *, nu: float = 0.05, sigma: float = 0.1,
+def dem_from_points_svm(points, resolution: float, *, nu: float = 0.05, sigma: float = 0.2,
                         surface: str = "mid", bounds=None, max_points: int = 3000,
                         max_voxels: int = 2_000_000, max_evaluations: int = 150_000, rng=None) -> DemLayers:
     """A DEM from a gravity-aligned cloud through the SVM surface (the paper's reconstruction).

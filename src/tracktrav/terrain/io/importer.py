@@ -54,7 +54,7 @@ def source_kind(path) -> str:
 
 def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_range: float = 0.0,
                   max_range: float | None = None, outliers=None, statistic="max", max_hole: float = 0.0,
-                  min_points: int = 1, method: str = "bin", svm_nu: float = 0.05, svm_sigma: float = 0.1,
+                  min_points: int = 1, method: str = "bin", svm_nu: float = 0.05, svm_sigma: float = 0.2,
                   svm_surface: str = "mid", svm_max_points: int = 3000, rng=None) -> DemLayers:
     """Filter, transform and grid a cloud (arrays in, `DemLayers` out).
 
