@@ -25,6 +25,7 @@ class AssessOptions:
         ill-conditioned at 50 and it buys nothing over 3 (no slip up to 71 degrees), so the default
         is 3; 50 stays available.
     drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
+        The overlay is level with the best-fit plane of the terrain under the robot (bogies at 0).
     patch_margin : m of terrain simulated beyond the robot's reach.
 
     Algorithm 2:

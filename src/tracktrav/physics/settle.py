@@ -41,10 +41,8 @@ def robot_outline(robot: RobotModel) -> tuple[np.ndarray, list[str]]:
     return cached
 
 
-def overlay_pose(patch: Patch, robot: RobotModel, x_local: float, y_local: float, yaw: float,
-                 drop_height: float) -> tuple[float, float, float]:
-    """(z, roll, pitch) of the overlay: level with the best-fit plane under the robot, its lowest
-    point ``drop_height`` above the terrain (patch-local frame)."""
+def plane_orientation(patch: Patch, robot: RobotModel, x_local: float, y_local: float, yaw: float):
+    """(roll, pitch) that align the base with the best-fit plane of the terrain under the robot."""
     terrain = patch.terrain
     xs, ys = terrain.xy_grid()
     cx, cy = patch.frame.offset[:2]
@@ -52,21 +50,25 @@ def overlay_pose(patch: Patch, robot: RobotModel, x_local: float, y_local: float
     plane = fit_plane(xs[near], ys[near], patch.heights_local[near])
     normal = np.array([-plane.a, -plane.b, 1.0]) / np.hypot(np.hypot(plane.a, plane.b), 1.0)
     n_h = rot_z(-yaw) @ normal
-    roll = float(np.arcsin(np.clip(-n_h[1], -1, 1)))
-    pitch = float(np.arctan2(n_h[0], n_h[2]))
+    return float(np.arcsin(np.clip(-n_h[1], -1, 1))), float(np.arctan2(n_h[0], n_h[2]))
 
+
+def overlay_height(patch: Patch, robot: RobotModel, x_local: float, y_local: float, yaw: float, roll: float,
+                   pitch: float, bogie_angles, drop_height: float) -> float:
+    """Base height (patch-local) that puts the robot's lowest point ``drop_height`` above the terrain."""
+    terrain = patch.terrain
+    cx, cy = patch.frame.offset[:2]
     points, bodies = robot_outline(robot)
-    poses = body_poses(robot)
+    poses = body_poses(robot, bogie_angles)
     base = np.vstack([poses[b][0] @ p + poses[b][1] for p, b in zip(points, bodies)])
     world = base @ matrix_from_rpy(roll, pitch, yaw).T + np.array([x_local, y_local, 0.0])
     ground = terrain.height_at(world[:, 0] + cx, world[:, 1] + cy) - patch.frame.offset[2]
-    z = float(np.nanmax(ground - world[:, 2])) + drop_height
-    return z, roll, pitch
+    return float(np.nanmax(ground - world[:, 2])) + drop_height
 
 
 def reset_robot(scene: Scene, robot: RobotModel, x: float, y: float, z: float, roll: float, pitch: float,
-                yaw: float) -> None:
-    """Put the robot at a pose (patch-local), bogies at 0, flippers held at their start angles, at rest."""
+                yaw: float, bogie_angles) -> None:
+    """Put the robot at a pose (patch-local), flippers held at their start angles, at rest."""
     m, d = scene.model, scene.data
     mujoco.mj_resetData(m, d)
     a = scene.free_qpos
@@ -75,7 +77,7 @@ def reset_robot(scene: Scene, robot: RobotModel, x: float, y: float, z: float, r
     for k, f in enumerate(robot.flippers):
         d.qpos[scene.flipper_qpos[k]] = f.start
         m.eq_data[scene.hold_eq[k], 0] = f.start
-    d.qpos[scene.bogie_qpos] = 0.0
+    d.qpos[scene.bogie_qpos] = bogie_angles
     mujoco.mj_forward(m, d)
 
 

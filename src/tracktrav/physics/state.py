@@ -14,7 +14,7 @@ from ..terrain.dem import Terrain
 from ..transforms import rpy_from_matrix, wrap_angle
 from .articulate import articulate
 from .scene import extract_patch, get_scene
-from .settle import overlay_pose, reset_robot, settle
+from .settle import overlay_height, plane_orientation, reset_robot, settle
 
 
 @dataclass
@@ -64,8 +64,10 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
                       options.friction)
     scene.load_patch(patch.heights_local)
     xl, yl = np.array([x, y]) - patch.frame.offset[:2]
-    z0, roll0, pitch0 = overlay_pose(patch, robot, xl, yl, yaw, options.drop_height)
-    reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw)
+    roll0, pitch0 = plane_orientation(patch, robot, xl, yl, yaw)
+    bogies0 = np.zeros(len(robot.bogie_tracks))
+    z0 = overlay_height(patch, robot, xl, yl, yaw, roll0, pitch0, bogies0, options.drop_height)
+    reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw, bogies0)
     where = {"x": float(x), "y": float(y), "yaw_deg": float(np.degrees(yaw))}
     settled = settle(scene, options, where)
     t1 = time.perf_counter()
