@@ -22,6 +22,7 @@ app.add_typer(_terrain.app, name="terrain")
 app.add_typer(_robot.app, name="robot")
 _assess.register(app)
 from . import learn as _learn; _learn.register(app)  # noqa: E402,E702
+from . import maps as _maps; _maps.register(app)  # noqa: E402,E702
 
 
 def main(argv: list[str] | None = None) -> int:
