@@ -43,7 +43,7 @@ class SvmSurface:
 
 def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.2, voxel: float | None = None,
                 max_points: int = 3000, max_voxels: int = 2_000_000, max_evaluations: int = 150_000,
-                rng=None) -> SvmSurface:
+                max_kernel_evaluations: int = 30_000_000, rng=None) -> SvmSurface:
     """Fit a one-class SVM (Gaussian kernel) to the cloud and extract its zero-level set.
 
     Parameters
@@ -59,9 +59,10 @@ def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.2, voxel: float | 
         region is a thin shell); default sigma / 2, coarsened until the bounds below hold.
     max_points : int
         At most this many points are fitted (a random subsample without replacement).
-    max_voxels, max_evaluations : int
-        Bounds on the grid's voxels and on the voxels (within 3 sigma of a point) where the decision
-        function is evaluated; the voxel is coarsened until both hold. They bound the time.
+    max_voxels, max_evaluations, max_kernel_evaluations : int
+        Bounds on the grid's voxels, on the voxels (within 3 sigma of a point) where the decision
+        function is evaluated, and on those times the support vectors (kernel evaluations, about
+        2.5e7 a second here); the voxel is coarsened until all hold. They bound the time.
     rng : numpy.random.Generator or int, optional
         Seed of the subsample.
 
@@ -94,6 +95,7 @@ def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.2, voxel: float | 
     local = pts - centre
     model = svm.OneClassSVM(kernel="rbf", gamma=1.0 / (2 * sigma ** 2), nu=nu)
     model.fit(local)
+    budget = max(1000, min(int(max_evaluations), int(max_kernel_evaluations) // max(len(model.support_), 1)))
 
     lo = local.min(axis=0) - 2 * sigma
     hi = local.max(axis=0) + 2 * sigma
@@ -109,9 +111,10 @@ def svm_surface(points, *, nu: float = 0.05, sigma: float = 0.2, voxel: float | 
         shape = tuple(len(a) for a in axes)
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
         near = tree.query(grid, k=1, distance_upper_bound=3 * sigma, workers=-1)[0] < np.inf
-        if near.sum() <= max_evaluations:
+        if near.sum() <= budget:
             break
-        step_xy *= 1.25
+        # near a surface the count scales as 1 / step_xy^2 (z is tied to step_xy): jump there
+        step_xy *= max(1.1, 1.05 * np.sqrt(near.sum() / budget))
     values = np.full(len(grid), np.nan)
     if near.any():
         values[near] = model.decision_function(grid[near])
