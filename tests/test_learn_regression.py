@@ -10,8 +10,8 @@ from tracktrav import InputError, Robot, Terrain
 from tracktrav.learn import OutOfRangeWarning, learn, load_model, predict
 from tracktrav.learn.patches import FeatureRanges
 from tracktrav.learn.predict import predict_features
-from tracktrav.learn.regression import (INPUTS, MobilityModel, complexity, design, fit_model, model_inputs,
-                                        monomial_powers, n_terms, split_indices)
+from tracktrav.learn.regression import (FEATURES, INPUTS, MobilityModel, complexity, design, fit_model,
+                                        model_inputs, monomial_powers, n_terms, split_indices)
 from tracktrav.learn.synthetic import synthetic_costs
 from tracktrav.learn.window import WindowMeasurer
 from tracktrav.terrain import generators
@@ -30,34 +30,58 @@ def trained(talos, tmp_path_factory):
 
 
 def test_monomials_are_graded_so_lower_degrees_are_a_prefix():
-    p = monomial_powers(6, 4)
-    assert len(p) == n_terms(6, 4) == 210
+    p = monomial_powers(10, 3)
+    assert len(p) == n_terms(10, 3) == 286
     assert (p.sum(axis=1)[:-1] <= p.sum(axis=1)[1:]).all()
     assert len(np.unique(p, axis=0)) == len(p)
-    x = np.random.default_rng(0).normal(size=(5, 6))
+    x = np.random.default_rng(0).normal(size=(5, 10))
     X = design(x, p)
     np.testing.assert_allclose(X, np.prod(x[:, None, :] ** p[None], axis=2), rtol=1e-12)
 
 
+def feature_columns(rng, n):
+    slope, rough, heading = rng.uniform(0, 0.4, n), rng.uniform(0, 0.2, n), rng.uniform(-np.pi, np.pi, n)
+    inner = (slope + rng.normal(0, 0.05, n)).clip(0), (rough * rng.uniform(0.5, 1.0, n)), heading + rng.normal(0, .2, n)
+    return {"slope": slope, "roughness": rough, "heading": heading, "slope_inner": inner[0],
+            "roughness_inner": inner[1], "heading_inner": inner[2], "valid": np.ones(n, bool)}
+
+
 def test_fit_recovers_an_exact_polynomial_and_its_trend(talos):
     rng = np.random.default_rng(1)
-    n = 400
-    slope, rough, heading = rng.uniform(0, 0.4, n), rng.uniform(0, 0.2, n), rng.uniform(-np.pi, np.pi, n)
-    x = model_inputs(slope, rough, heading, (0.4, 0.2))
-    target = 0.3 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 5] + 0.2 * x[:, 2]
-    cplx = complexity(slope, rough, (0.4, 0.2))
-    cols = {"slope": slope, "roughness": rough, "heading": heading, "valid": np.ones(n, bool), "G": target,
-            "O": 0.1 + 0.5 * cplx - 0.1 * cplx**3, "A": target.copy()}
+    n = 500
+    cols = feature_columns(rng, n)
+    x = model_inputs(*(cols[k] for k in FEATURES), (0.4, 0.2))
+    target = 0.3 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 8] + 0.2 * x[:, 4] + 0.1 * x[:, 5]
+    cplx = complexity(cols["slope"], cols["roughness"], (0.4, 0.2))
+    cols.update(G=target, O=0.1 + 0.5 * cplx - 0.1 * cplx**3, A=target.copy())
     cols["A"][:5] = np.nan  # missing values of one target are left out of its fit only
     m = fit_model(cols, robot_name="talos", robot_hash="h", method="physics",
                   ranges=FeatureRanges(slope=(0, 0.4), roughness=(0, 0.2)), window_half_size=0.68, seed=0)
     assert m.metrics["G"]["r2"] == pytest.approx(1.0, abs=1e-9)
-    assert m.metrics["G"]["mae"] < 1e-6
+    assert m.metrics["G"]["mae"] < 1e-5
     assert m.metrics["O"]["trend_r2"] == pytest.approx(1.0, abs=1e-9)
     assert m.metrics["A"]["n_train"] + m.metrics["A"]["n_test"] == n - 5
-    mean, sigma = m.evaluate(slope[:10], rough[:10], heading[:10])
-    np.testing.assert_allclose(mean[:, 0], target[:10], atol=1e-6)
+    assert "tipped" not in m.targets and m.inner_half_size == pytest.approx(0.35 * 0.68)
+    mean, sigma = m.evaluate(*(cols[k][:10] for k in FEATURES))
+    np.testing.assert_allclose(mean[:, 0], target[:10], atol=1e-5)  # the tiny ridge biases ~1e-6
     assert (sigma >= 0).all()
+
+
+def test_tipped_samples_are_left_out_of_the_costs_and_modelled_as_a_rate():
+    rng = np.random.default_rng(2)
+    n = 400
+    cols = feature_columns(rng, n)
+    tipped = cols["slope"] > 0.3
+    cols.update(G=np.where(tipped, 50.0, 0.1 + cols["roughness"]), roll=np.where(tipped, 3.0, 0.1),
+                pitch=np.zeros(n), dx=np.zeros(n), dy=np.zeros(n))
+    cols["dx"][:3] = 2.0  # slid off the patch
+    m = fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(slope=(0, 0.4)),
+                  window_half_size=0.68)
+    assert m.info["n_tipped"] == int(tipped.sum()) + int((~tipped[:3]).sum())
+    assert m.metrics["G"]["r2"] > 0.999  # the 50 m outliers are not in the fit
+    assert "tipped" in m.targets and m.metrics["tipped"]["r2"] > 0.5
+    mean, _ = m.evaluate(*(np.array([v]) for v in (0.39, 0.1, 0.0, 0.39, 0.1, 0.0)))
+    assert 0.5 < mean[0, m.targets.index("tipped")] <= 1.0
 
 
 def test_split_is_seeded_and_disjoint():
@@ -68,10 +92,14 @@ def test_split_is_seeded_and_disjoint():
         split_indices(10, 1.5, 0)
 
 
-def test_fit_needs_enough_valid_samples():
-    cols = {"slope": np.zeros(10), "roughness": np.zeros(10), "heading": np.zeros(10),
-            "valid": np.ones(10, bool), "G": np.zeros(10)}
+def test_fit_needs_enough_valid_samples_and_the_feature_columns():
+    cols = feature_columns(np.random.default_rng(0), 10)
+    cols["G"] = np.zeros(10)
     with pytest.raises(InputError, match="need at least 20 valid samples to fit a mobility model, got 10"):
+        fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(),
+                  window_half_size=0.5)
+    del cols["slope_inner"], cols["heading_inner"]
+    with pytest.raises(InputError, match="dataset lacks the feature column.s. slope_inner, heading_inner"):
         fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(),
                   window_half_size=0.5)
 
@@ -117,9 +145,9 @@ def test_saved_model_predicts_exactly_like_the_fitted_one(trained):
     result, out = trained
     model = load_model(out / "model.json")
     rng = np.random.default_rng(2)
-    s, r, h = rng.uniform(0, 0.4, 50), rng.uniform(0, 0.2, 50), rng.uniform(-3, 3, 50)
-    a = result.model.evaluate(s, r, h)
-    b = model.evaluate(s, r, h)
+    f = [rng.uniform(0, 0.4, 50), rng.uniform(0, 0.2, 50), rng.uniform(-3, 3, 50)] * 2
+    a = result.model.evaluate(*f)
+    b = model.evaluate(*f)
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_array_equal(a[1], b[1])
     assert model.metrics == json.loads((out / "model.json").read_text())["metrics"]
@@ -182,11 +210,15 @@ def test_model_of_another_robot_or_version_is_refused(trained, tmp_path):
         predict({"x": 1}, generators.plane(3.0, 0.05), 0, 0, 0)
 
 
-def test_model_inputs_encode_heading_symmetrically():
-    x = model_inputs([0.2, 0.2], [0.1, 0.1], [0.5, -0.5], (0.4, 0.2))
-    assert x.shape == (2, len(INPUTS))
-    np.testing.assert_allclose(x[0, [0, 1, 2, 4, 5]], x[1, [0, 1, 2, 4, 5]])
-    assert x[0, 3] == -x[1, 3]
+def test_model_inputs_are_the_plane_gradient_in_the_robot_frame():
+    x = model_inputs([0.2, 0.2], [0.1, 0.1], [0.5, -0.5], [0.1, 0.1], [0.05, 0.05], [0.0, 0.0], (0.4, 0.2))
+    assert x.shape == (2, len(INPUTS)) == (2, 10)
+    t = math.tan(0.2) / math.tan(0.4)
+    np.testing.assert_allclose(x[0, :5], [t * math.cos(0.5), t * math.sin(0.5), t * math.cos(0.5),
+                                          t * math.sin(0.5), 0.5])
+    np.testing.assert_allclose(x[1, [0, 2, 3, 4]], x[0, [0, 2, 3, 4]])
+    assert x[1, 1] == -x[0, 1]
+    np.testing.assert_allclose(x[:, 9], 0.25)
 
 
 def test_mobility_model_json_round_trip_keeps_everything(trained):

@@ -31,7 +31,7 @@ class Prediction:
     ----------
     targets : names (G, O, A, flipper_<name>...).
     mean, spread : ndarray (N, T): predicted value and its std (flipper angles in radians).
-    features : WindowFeatures (N,) measured under each state.
+    features, inner : WindowFeatures (N,) of the reach window and of the inner window under each state.
     in_range : ndarray (N,), bool: the features lie inside the model's training ranges.
     valid : ndarray (N,), bool: the window could be measured (NaN predictions elsewhere).
     """
@@ -40,6 +40,7 @@ class Prediction:
     mean: np.ndarray
     spread: np.ndarray
     features: WindowFeatures
+    inner: WindowFeatures
     in_range: np.ndarray
     valid: np.ndarray
 
@@ -58,9 +59,11 @@ class Prediction:
         return self.mean[:, k] - SPREAD_Z * self.spread[:, k], self.mean[:, k] + SPREAD_Z * self.spread[:, k]
 
     def to_dicts(self) -> list[dict]:
-        """One JSON-ready dict per state; angles (flipper targets, features) in degrees with ``_deg`` keys."""
+        """One JSON-ready dict per state: ``valid``, ``in_range``, ``features`` (reach window),
+        ``features_inner`` (inner window) and ``predictions`` {target: mean, spread, low, high};
+        angles (flipper targets, features) in degrees with ``_deg`` keys."""
         out = []
-        f = self.features
+        f, g = self.features, self.inner
         for i in range(len(self.valid)):
             preds = {}
             for k, name in enumerate(self.targets):
@@ -74,6 +77,10 @@ class Prediction:
                                      "aspect_deg": _num(math.degrees(f.aspect[i])),
                                      "roughness": _num(f.roughness[i]),
                                      "heading_deg": _num(math.degrees(f.heading[i]))},
+                        "features_inner": {"slope_deg": _num(math.degrees(g.slope[i])),
+                                           "aspect_deg": _num(math.degrees(g.aspect[i])),
+                                           "roughness": _num(g.roughness[i]),
+                                           "heading_deg": _num(math.degrees(g.heading[i]))},
                         "predictions": preds})
         return out
 
@@ -83,11 +90,20 @@ def _num(v) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def predict_features(model: MobilityModel, slope, roughness, heading, *, warn: bool = True):
-    """Mean and spread (N, T) at given features (radians, metres, radians); warns when out of range."""
-    slope, roughness, heading = np.broadcast_arrays(*(np.asarray(v, dtype=float).reshape(-1)
-                                                      for v in (slope, roughness, heading)))
-    mean, spread = model.evaluate(slope, roughness, heading)
+def predict_features(model: MobilityModel, slope, roughness, heading, slope_inner=None, roughness_inner=None,
+                     heading_inner=None, *, warn: bool = True):
+    """Mean and spread (N, T) at given window features (radians, metres, radians); warns when out of range.
+
+    The inner window's features default to the outer ones (a uniform plane-plus-noise patch).
+    Returns (mean, spread, in_range).
+    """
+    slope_inner = slope if slope_inner is None else slope_inner
+    roughness_inner = roughness if roughness_inner is None else roughness_inner
+    heading_inner = heading if heading_inner is None else heading_inner
+    slope, roughness, heading, slope_inner, roughness_inner, heading_inner = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float).reshape(-1)
+          for v in (slope, roughness, heading, slope_inner, roughness_inner, heading_inner)))
+    mean, spread = model.evaluate(slope, roughness, heading, slope_inner, roughness_inner, heading_inner)
     in_range = _in_range(model, slope, roughness)
     if warn:
         _warn(model, in_range, np.isfinite(slope) & np.isfinite(roughness))
@@ -134,6 +150,9 @@ def predict(model: MobilityModel, terrain: Terrain, x, y, yaw, *, measurer: Wind
         measurer = WindowMeasurer(terrain, model.window_half_size)
     elif measurer.terrain is not terrain:
         raise InputError("measurer was built for another terrain: build it with WindowMeasurer(terrain, ...)")
-    feats = measurer.measure(x, y, yaw)
-    mean, spread, in_range = predict_features(model, feats.slope, feats.roughness, feats.heading, warn=warn)
-    return Prediction(tuple(model.targets), mean, spread, feats, in_range & feats.valid, feats.valid)
+    feats = measurer.measure(x, y, yaw, model.window_half_size)
+    inner = measurer.measure(x, y, yaw, model.inner_half_size)
+    mean, spread, in_range = predict_features(model, feats.slope, feats.roughness, feats.heading, inner.slope,
+                                              inner.roughness, inner.heading, warn=warn)
+    valid = feats.valid & inner.valid
+    return Prediction(tuple(model.targets), mean, spread, feats, inner, in_range & valid, valid)

@@ -1,13 +1,17 @@
 """Mobility regression: models of each cost and flipper angle against the terrain features.
 
-Two models per target (G, O, A and every ``flipper_<name>`` angle):
+Two models per target (G, O, A and every ``flipper_<name>`` angle, fitted on the samples where the
+robot stayed upright on its patch; plus ``tipped``, the rate of the others, when there are any):
 
 * the paper's trend (Fig. 9): a cubic polynomial of the terrain complexity
   c = slope / slope_max + roughness / roughness_max (each normalised by the top of its training
   range, so c spans [0, 2]), with a spread band;
-* the mobility model: a polynomial over the inputs (slope / slope_max, roughness / roughness_max,
-  cos h, sin h, |cos h|, |sin h|), h the heading relative to the slope direction, fitted by ridge
-  least squares; its total degree (2 to 4) is chosen per target on a validation split of the
+* the mobility model: a polynomial over the features of two windows under the robot, the reach
+  window (the paper's patch) and an inner one about the tracks (`window.INNER_FRACTION` of the
+  reach): for each, the best-fit plane's gradient in the robot's frame (tan(slope) cos h,
+  tan(slope) sin h, h the heading relative to the slope direction, and their absolute values,
+  normalised by tan(slope_max)) and the roughness / roughness_max: ten inputs. It is fitted by
+  ridge least squares; its total degree (1 to 3) is chosen per target on a validation split of the
   training rows. The spread is a second, quadratic polynomial fitted to the absolute residuals:
   sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals); the band is mean +/- 1.2816
   sigma (10 % and 90 % quantiles under that assumption; its held-out coverage is reported).
@@ -30,12 +34,16 @@ import numpy as np
 
 from ..errors import InputError
 from .patches import FeatureRanges
+from .window import inner_half_size
 
 MODEL_FORMAT = "tracktrav-mobility-model"
 MODEL_VERSION = 1
 BASE_TARGETS = ("G", "O", "A")
-INPUTS = ("slope_n", "roughness_n", "cos_h", "sin_h", "abs_cos_h", "abs_sin_h")
-DEGREES = (2, 3, 4)
+INPUTS = ("gx", "gy", "abs_gx", "abs_gy", "roughness_n",
+          "gx_inner", "gy_inner", "abs_gx_inner", "abs_gy_inner", "roughness_inner_n")
+#: Dataset columns the model reads, in the order `model_inputs` takes them.
+FEATURES = ("slope", "roughness", "heading", "slope_inner", "roughness_inner", "heading_inner")
+DEGREES = (1, 2, 3)
 SPREAD_DEGREE = 2
 TREND_DEGREE = 3
 SPREAD_Z = 1.2815515655446004  # 90 % quantile of the standard normal
@@ -86,11 +94,17 @@ def design(inputs: np.ndarray, powers: np.ndarray) -> np.ndarray:
     return out.T
 
 
-def model_inputs(slope, roughness, heading, scales) -> np.ndarray:
-    """The inputs (N, 6) of the mobility model from features (radians, metres, radians)."""
-    slope, roughness, heading = (np.asarray(v, dtype=float).reshape(-1) for v in (slope, roughness, heading))
-    c, s = np.cos(heading), np.sin(heading)
-    return np.column_stack([slope / scales[0], roughness / scales[1], c, s, np.abs(c), np.abs(s)])
+def model_inputs(slope, roughness, heading, slope_inner, roughness_inner, heading_inner, scales) -> np.ndarray:
+    """The inputs (N, 10) of the mobility model from the two windows' features (radians, metres, radians)."""
+    values = np.broadcast_arrays(*(np.asarray(v, dtype=float).reshape(-1) for v in
+                                   (slope, roughness, heading, slope_inner, roughness_inner, heading_inner)))
+    t_max = math.tan(scales[0])
+    cols = []
+    for s, r, h in (values[:3], values[3:]):
+        t = np.tan(s) / t_max
+        gx, gy = t * np.cos(h), t * np.sin(h)
+        cols += [gx, gy, np.abs(gx), np.abs(gy), r / scales[1]]
+    return np.column_stack(cols)
 
 
 def complexity(slope, roughness, scales):
@@ -121,7 +135,8 @@ class MobilityModel:
     ranges : FeatureRanges the dataset sampled. trained : the sampled ranges widened to the realised
         features of the training rows, ``{"slope": (lo, hi) rad, "roughness": (lo, hi) m}``;
         predictions outside warn.
-    window_half_size : m, half side of the window whose features are measured (the robot's reach).
+    window_half_size, inner_half_size : m, half sides of the two windows measured (the robot's
+        reach and `window.INNER_FRACTION` of it).
     scales : (slope_max rad, roughness_max m) normalising the inputs and the complexity.
     targets : names. powers : (P, 6) monomial exponents (degree <= 4).
     coef : target -> (P_t,) coefficients of the mean; spread_coef : target -> (P_2,) of E|residual|.
@@ -135,6 +150,7 @@ class MobilityModel:
     ranges: FeatureRanges
     trained: dict
     window_half_size: float
+    inner_half_size: float
     scales: tuple[float, float]
     targets: list[str]
     powers: np.ndarray
@@ -160,12 +176,17 @@ class MobilityModel:
             object.__setattr__(self, "_matrices", cached)
         return cached
 
-    def evaluate(self, slope, roughness, heading) -> tuple[np.ndarray, np.ndarray]:
-        """Mean and spread (std), each (N, T), at features (radians, metres, radians)."""
+    def evaluate(self, slope, roughness, heading, slope_inner, roughness_inner, heading_inner):
+        """Mean and spread (std), each (N, T), at the features of the outer and inner windows
+        (radians, metres, radians; see `FEATURES`)."""
         mean_c, spread_c, used = self.coefficient_matrices()
-        X = design(model_inputs(slope, roughness, heading, self.scales), self.powers[:used])
+        X = design(model_inputs(slope, roughness, heading, slope_inner, roughness_inner, heading_inner,
+                                self.scales), self.powers[:used])
         mean = X @ mean_c
         sigma = MAD_TO_STD * np.maximum(X @ spread_c, 0.0)
+        if TIPPED in self.targets:
+            k = self.targets.index(TIPPED)
+            mean[:, k] = np.clip(mean[:, k], 0.0, 1.0)
         return mean, sigma
 
     def trend_at(self, target: str, c) -> tuple[np.ndarray, np.ndarray]:
@@ -181,7 +202,7 @@ class MobilityModel:
                 "ranges": self.ranges.to_dict(),
                 "trained": {"slope_deg": [math.degrees(v) for v in self.trained["slope"]],
                             "roughness": [float(v) for v in self.trained["roughness"]]},
-                "window_half_size": float(self.window_half_size),
+                "window_half_size": float(self.window_half_size), "inner_half_size": float(self.inner_half_size),
                 "scales": {"slope_deg": math.degrees(self.scales[0]), "roughness": float(self.scales[1])},
                 "inputs": list(INPUTS), "targets": list(self.targets), "powers": self.powers.tolist(),
                 "coef": {k: np.asarray(v, float).tolist() for k, v in self.coef.items()},
@@ -211,6 +232,7 @@ class MobilityModel:
                        trained={"slope": tuple(math.radians(v) for v in data["trained"]["slope_deg"]),
                                 "roughness": tuple(float(v) for v in data["trained"]["roughness"])},
                        window_half_size=float(data["window_half_size"]),
+                       inner_half_size=float(data["inner_half_size"]),
                        scales=(math.radians(data["scales"]["slope_deg"]), float(data["scales"]["roughness"])),
                        targets=list(data["targets"]), powers=powers,
                        coef={k: np.array(v, float) for k, v in data["coef"].items()},
@@ -246,6 +268,21 @@ def load_model(path, robot=None) -> MobilityModel:
     return model
 
 
+#: Target of the share of samples where the robot tipped over or slid off its patch (0 or 1 per sample).
+TIPPED = "tipped"
+
+
+def tipped_rows(columns: dict, rows: np.ndarray, reach: float) -> np.ndarray:
+    """Which of ``rows`` ended tipped (|roll| or |pitch| >= 90 degrees) or slid off the patch
+    (drift beyond half the reach): bool (len(rows),). Their costs are left out of the cost fits and
+    the `TIPPED` target models their rate."""
+    if not all(k in columns for k in ("roll", "pitch", "dx", "dy")):
+        return np.zeros(len(rows), bool)
+    roll, pitch, dx, dy = (np.asarray(columns[k], float)[rows] for k in ("roll", "pitch", "dx", "dy"))
+    upright = (np.abs(roll) < np.pi / 2) & (np.abs(pitch) < np.pi / 2) & (np.hypot(dx, dy) <= 0.5 * reach)
+    return ~upright
+
+
 def target_names(columns: dict) -> list[str]:
     """G, O, A and every ``flipper_*`` column present."""
     return [t for t in BASE_TARGETS if t in columns] + sorted(
@@ -276,23 +313,34 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
     MobilityModel with ``metrics[target]`` = {"r2", "mae", "band_coverage", "trend_r2", "trend_mae",
     "degree", "n_train", "n_test"}.
     """
-    valid = np.asarray(columns["valid"], bool) & np.isfinite(columns["slope"]) & np.isfinite(columns["roughness"])
+    missing = [k for k in FEATURES + ("valid",) if k not in columns]
+    if missing:
+        raise InputError(f"dataset lacks the feature column(s) {', '.join(missing)}: it was made by an older "
+                         "tracktrav; regenerate it with `tracktrav learn` into a new folder")
+    valid = np.asarray(columns["valid"], bool)
+    for k in FEATURES:
+        valid &= np.isfinite(np.asarray(columns[k], float))
     n_valid = int(valid.sum())
     if n_valid < 20:
         raise InputError(f"need at least 20 valid samples to fit a mobility model, got {n_valid}")
     rows = np.flatnonzero(valid)
-    slope, rough, heading = (np.asarray(columns[k], float)[rows] for k in ("slope", "roughness", "heading"))
+    feats = [np.asarray(columns[k], float)[rows] for k in FEATURES]
+    slope, rough = feats[0], feats[1]
     scales = (max(ranges.slope[1], 1e-6), max(ranges.roughness[1], 1e-6))
     train, test = split_indices(len(rows), test_fraction, seed)
     inner_fit, inner_val = (train[k] for k in split_indices(len(train), 0.2, seed + 1))
     powers = monomial_powers(len(INPUTS), max(DEGREES))
-    X = design(model_inputs(slope, rough, heading, scales), powers)
+    X = design(model_inputs(*feats, scales), powers)
     c = complexity(slope, rough, scales)
     n_spread = n_terms(len(INPUTS), SPREAD_DEGREE)
-    targets = [t for t in target_names(columns) if np.isfinite(np.asarray(columns[t], float)[rows]).sum() >= 20]
+    tipped = tipped_rows(columns, rows, window_half_size)
+    values = {t: np.where(tipped, np.nan, np.asarray(columns[t], float)[rows]) for t in target_names(columns)}
+    if tipped.any():
+        values[TIPPED] = tipped.astype(float)
+    targets = [t for t, v in values.items() if np.isfinite(v).sum() >= 20]
     coef, spread_coef, trend, metrics = {}, {}, {}, {}
     for name in targets:
-        y = np.asarray(columns[name], float)[rows]
+        y = values[name]
         ok = np.isfinite(y)
         tr, te, fi, va = (idx[ok[idx]] for idx in (train, test, inner_fit, inner_val))
         best = None
@@ -304,7 +352,7 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
             mse = float(np.mean((X[va, :p] @ beta - y[va]) ** 2))
             if best is None or mse < best[0]:
                 best = (mse, degree)
-        degree = best[1] if best else 1
+        degree = best[1] if best else 0
         p = n_terms(len(INPUTS), degree)
         beta = _ridge(X[tr, :p], y[tr])
         residual = np.abs(y[tr] - X[tr, :p] @ beta)
@@ -327,8 +375,10 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
                "roughness": (min(ranges.roughness[0], float(rough[train].min())),
                              max(ranges.roughness[1], float(rough[train].max())))}
     return MobilityModel(robot_name=robot_name, robot_hash=robot_hash, method=method, ranges=ranges,
-                         trained=trained, window_half_size=float(window_half_size), scales=scales,
+                         trained=trained, window_half_size=float(window_half_size),
+                         inner_half_size=inner_half_size(window_half_size), scales=scales,
                          targets=targets, powers=powers, coef=coef, spread_coef=spread_coef, trend=trend,
-                         metrics=metrics, info={"n_valid": n_valid, "n_train": int(len(train)),
+                         metrics=metrics, info={"n_valid": n_valid, "n_tipped": int(tipped.sum()),
+                                                "n_train": int(len(train)),
                                                 "n_test": int(len(test)), "split_seed": int(seed),
                                                 "test_fraction": float(test_fraction)})

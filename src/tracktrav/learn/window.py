@@ -22,6 +22,15 @@ from ..terrain.dem import Terrain
 #: A window needs at least this fraction of known cells to be measured.
 MIN_KNOWN_FRACTION = 0.5
 
+#: The mobility model measures two windows: the robot's reach (the paper's patch) and an inner one
+#: of this fraction of the reach, about the area under the tracks, which sets the rest attitude.
+INNER_FRACTION = 0.35
+
+
+def inner_half_size(reach: float) -> float:
+    """Half side (metres) of the inner window for a robot of this ``reach``."""
+    return INNER_FRACTION * float(reach)
+
 
 @dataclass(frozen=True)
 class WindowFeatures:
@@ -76,12 +85,14 @@ class WindowMeasurer:
         np.cumsum(tables, axis=2, out=tables)
         self._tables = tables
 
-    def measure(self, x, y, yaw) -> WindowFeatures:
+    def measure(self, x, y, yaw, half_size: float | None = None) -> WindowFeatures:
         """Features of the windows centred on the cells nearest (x, y).
 
         Parameters
         ----------
         x, y, yaw : array_like, broadcastable to shape (N,), metres and radians
+        half_size : float, optional
+            Half side of the windows, metres (default: the measurer's); the tables serve any size.
 
         Returns
         -------
@@ -91,7 +102,8 @@ class WindowMeasurer:
         x, y, yaw = (v.reshape(-1) for v in (x, y, yaw))
         t = self.terrain
         rows, cols = t.shape
-        res, half = t.resolution, self.half
+        res = t.resolution
+        half = self.half if half_size is None else int(np.ceil(check_positive(half_size, "half_size") / res))
         with np.errstate(invalid="ignore"):
             jc = np.rint((x - t.origin[0]) / res)
             ic = np.rint((y - t.origin[1]) / res)
