@@ -124,17 +124,18 @@ def arcs_command(
             d["png"] = str(png)
         sys.stdout.write(json.dumps(d) + "\n")
         return
+    from rich import box
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() else 120)
     console.print(f"{r.name}, {method}: {fan.n_arcs} arcs of {length:g} m from (x={x:g}, y={y:g}, "
                   f"yaw={yaw_deg:g} deg), {len(fan.s)} states each; score = worst C = max(G/{fan.cost_scales.G:g} m, "
-                  f"O/{fan.cost_scales.O:g}, A/{fan.cost_scales.A:g}) along the arc")
-    table = Table("rank", "arc", "curv 1/m", "G max m", "G mean m", "O max", "O mean", "A max", "A mean",
-                  "unstable", "invalid", "score")
+                  f"O/{fan.cost_scales.O:g}, A/{fan.cost_scales.A:g}) along the arc; rank 1 is best")
+    table = Table("rank", "arc", "k 1/m", "G max", "G mean", "O max", "O mean", "A max", "A mean", "unstable",
+                  "invalid", "score", box=box.SIMPLE_HEAD)
     for a in d["arcs"]:
-        table.add_row(str(a["rank"]), str(a["index"]), f"{a['curvature']:+.3f}", _fmt(a["G_max"]),
+        table.add_row(str(a["rank"]), str(a["index"]), f"{a['curvature']:+.2f}", _fmt(a["G_max"]),
                       _fmt(a["G_mean"]), _fmt(a["O_max"], 4), _fmt(a["O_mean"], 4), _fmt(a["A_max"]),
                       _fmt(a["A_mean"]), "yes" if a["any_unstable"] else "no",
                       "yes" if a["any_invalid"] else "no", _fmt(a["score"]))

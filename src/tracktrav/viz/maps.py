@@ -89,16 +89,29 @@ def costmap_pngs(costmap, stem) -> list[Path]:
     return [costmap_png(costmap, f"worst_{c}", stem.with_name(f"{stem.name}_{c}.png")) for c in ("G", "O", "A")]
 
 
-def _hillshade(terrain):
-    from matplotlib.colors import LightSource
+def shaded_heights(terrain, light_azimuth: float = np.radians(135), light_altitude: float = np.radians(45)):
+    """RGB image (rows, cols, 3) of the terrain: heights coloured, Lambert-shaded; unknown cells pink.
+
+    Row 0 is y_min (draw with ``origin="lower"``). The light comes from ``light_azimuth`` (radians,
+    counter-clockwise from +x; default from the north-west) at ``light_altitude`` above the horizon.
+    """
+    import matplotlib
+    from matplotlib.colors import Normalize
 
     h = np.asarray(terrain.heights, dtype=float)
     known = np.isfinite(h)
     filled = np.where(known, h, np.nanmean(h))
-    # hillshade expects row 0 at the top; our row 0 is at the bottom (y_min), so flip in and out
-    shade = LightSource(azdeg=315, altdeg=45).hillshade(filled[::-1], vert_exag=1.0, dx=terrain.resolution,
-                                                        dy=terrain.resolution)[::-1]
-    return np.ma.masked_where(~known, shade)
+    gy, gx = np.gradient(filled, terrain.resolution)
+    n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    light = np.array([np.cos(light_altitude) * np.cos(light_azimuth), np.cos(light_altitude) * np.sin(light_azimuth),
+                      np.sin(light_altitude)])
+    intensity = np.clip(n @ light, 0.0, 1.0)
+    lo, hi = float(filled.min()), float(filled.max())
+    colours = matplotlib.colormaps["gist_earth"](Normalize(lo - 0.25 * (hi - lo + 1e-9), hi + 0.1 * (hi - lo))(filled))
+    rgb = colours[..., :3] * (0.35 + 0.65 * intensity)[..., None]
+    rgb[~known] = (0.95, 0.8, 0.8)
+    return rgb
 
 
 def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -> Path:
@@ -129,9 +142,7 @@ def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -
             max(y_min, pts[:, 1].min() - pad), min(y_max, pts[:, 1].max() + pad))
     r = terrain.resolution
     extent = (x_min - r / 2, x_max + r / 2, y_min - r / 2, y_max + r / 2)
-    grey = matplotlib.colormaps["gray"].with_extremes(bad="#f2d0d0")
-    ax.imshow(_hillshade(terrain), origin="lower", extent=extent, cmap=grey, vmin=0, vmax=1,
-              interpolation="bilinear")
+    ax.imshow(shaded_heights(terrain), origin="lower", extent=extent, interpolation="nearest")
     finite = values[np.isfinite(values)]
     vmax = max(1.0, float(finite.max())) if cost in ("A", "C") and finite.size else (
         float(finite.max()) if finite.size and finite.max() > 0 else 1.0)
