@@ -16,11 +16,12 @@ UNKNOWN_RGB = (0.78, 0.78, 0.80)
 
 
 def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg: float = 45.0,
-                  vertical_exaggeration: float = 1.0, cmap: str = "terrain") -> np.ndarray:
+                  vertical_exaggeration: float = 1.0, cmap: str = "viridis") -> np.ndarray:
     """RGB image of the DEM, shape (rows, cols, 3), float in [0, 1], row 0 at the lowest y.
 
-    Heights are coloured by ``cmap`` over [min, max] and blended (soft light) with a hillshade lit
-    from ``azimuth_deg`` (clockwise from north = +y) at ``altitude_deg``; unknown cells are grey.
+    Heights are coloured by ``cmap`` over [min, max] and darkened by a hillshade lit from
+    ``azimuth_deg`` (clockwise from north = +y) at ``altitude_deg`` (flat ground keeps its colour
+    bar colour); unknown cells are grey.
     """
     colors = require("matplotlib.colors", "viz")
     cm = require("matplotlib", "viz").colormaps
@@ -33,8 +34,11 @@ def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg:
     norm = colors.Normalize(vmin=lo, vmax=hi if hi > lo else lo + 1e-9)
     light = colors.LightSource(azdeg=azimuth_deg, altdeg=altitude_deg)
     # LightSource assumes image row 0 at the top: flip so that north (+y) is up for the light
-    rgb = light.shade(z[::-1], cmap=cm[cmap], norm=norm, vert_exag=vertical_exaggeration,
-                      dx=terrain.resolution, dy=terrain.resolution, blend_mode="soft")[::-1, :, :3]
+    shade = light.hillshade(z[::-1], vert_exag=vertical_exaggeration, dx=terrain.resolution,
+                            dy=terrain.resolution)[::-1]
+    base = cm[cmap](norm(z))[:, :, :3]
+    # darken by the shading but keep the hue, so colours still read against the colour bar
+    rgb = base * (0.55 + 0.45 * shade[:, :, None]) / (0.55 + 0.45 * np.sin(np.radians(altitude_deg)))
     rgb[~known] = UNKNOWN_RGB
     return np.clip(rgb, 0.0, 1.0)
 
@@ -64,7 +68,7 @@ def save_relief_png(terrain: Terrain, path, *, title: str | None = None, dpi: in
     ax.set_aspect("equal")
     h = terrain.heights
     lo, hi = float(np.nanmin(h)), float(np.nanmax(h))
-    sm = ScalarMappable(norm=Normalize(lo, hi if hi > lo else lo + 1e-9), cmap=matplotlib.colormaps["terrain"])
+    sm = ScalarMappable(norm=Normalize(lo, hi if hi > lo else lo + 1e-9), cmap=matplotlib.colormaps["viridis"])
     fig.colorbar(sm, ax=ax, label="height (m)", shrink=0.8)
     unknown = terrain.unknown_fraction
     ax.set_title(title or f"{terrain.shape[0]} x {terrain.shape[1]} cells at {terrain.resolution:g} m"

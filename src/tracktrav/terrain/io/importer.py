@@ -65,7 +65,8 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
     transform : array_like of shape (4, 4) or (3, 4), optional
         Rigid sensor-to-terrain transform (into a gravity-aligned frame, z up).
     crop : (x_min, x_max, y_min, y_max[, z_min, z_max]), optional
-        Box kept, metres, in the transformed frame.
+        Box kept, metres, in the transformed frame; its x, y extent is also the DEM's extent
+        (default: the cloud's).
     min_range, max_range : float, metres
         Range filter around the sensor origin, before the transform (drops the robot's own body
         and far, sparse returns).
@@ -91,8 +92,10 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
             raise InputError(f"no point lies within the range [{min_range:g}, {max_range if max_range is not None else 'inf'}] m")
     if transform is not None:
         pts = transform_points(pts, check_rigid_transform(transform))
+    bounds = None
     if crop is not None:
         pts = pts[crop_box_mask(pts, crop)]
+        bounds = tuple(float(v) for v in list(crop)[:4])
         if len(pts) == 0:
             raise InputError(f"no point lies inside the crop box {list(crop)}")
     if outliers is not None:
@@ -105,7 +108,7 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
         from ..reconstruct import dem_from_points_svm
 
         layers = dem_from_points_svm(pts, resolution, nu=svm_nu, sigma=svm_sigma, surface=svm_surface,
-                                     max_points=svm_max_points, rng=rng)
+                                     max_points=svm_max_points, rng=rng, bounds=bounds)
         if max_hole:
             from ..clouds import fill_holes
             from ..dem import Terrain
@@ -113,7 +116,8 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
             h, extra = fill_holes(layers.terrain.heights, resolution, max_hole)
             layers = DemLayers(Terrain(h, resolution, layers.terrain.origin), layers.counts, layers.filled | extra)
         return layers
-    return dem_from_points(pts, resolution, statistic=statistic, max_hole=max_hole, min_points=min_points)
+    return dem_from_points(pts, resolution, statistic=statistic, max_hole=max_hole, min_points=min_points,
+                           bounds=bounds)
 
 
 def import_terrain(source, resolution: float | None = None, *, tile=(1, 1), pitch=None, height_range=None,
