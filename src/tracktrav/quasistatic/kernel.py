@@ -40,6 +40,8 @@ STEP_TOL = 1.0e-6
 #: its support samples at gap 0, flippers within flipper_tolerance of contact: 1 mm catches them
 #: without widening the support polygon with the wheel-arc samples next to the lowest point).
 CONTACT_GAP = 0.001
+#: terrain vertices within this distance (m) of a face's footprint at the start pose are tested.
+VERTEX_MARGIN = 0.08
 #: extra terrain (m) beyond the robot's reach that must be known around the state.
 FOOTPRINT_MARGIN = 0.05
 
@@ -97,9 +99,53 @@ def _to_base(v, root, pivot, cq, sq, out):
         out[2] = pivot[root, 2] - s * v[0] + c * v[2]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _vertex_local(v, T, R, root, pivot, cq, sq, w, u):
+    """Terrain vertex v (world) in the root frame of a primitive: w = R^T (v - T) (base frame), then
+    u = Ry(q_b)^T (w - pivot_b) for a bogie root (u = w for the chassis)."""
+    dx, dy, dz = v[0] - T[0], v[1] - T[1], v[2] - T[2]
+    for r in range(3):
+        w[r] = R[0, r] * dx + R[1, r] * dy + R[2, r] * dz
+    if root < 0:
+        u[0], u[1], u[2] = w[0], w[1], w[2]
+    else:
+        c, s = cq[root], sq[root]
+        a0, a1, a2 = w[0] - pivot[root, 0], w[1] - pivot[root, 1], w[2] - pivot[root, 2]
+        u[0] = c * a0 - s * a2
+        u[1] = a1
+        u[2] = s * a0 + c * a2
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _vertex_gap(u, kind, c, hext):
+    """Signed distance (m) of a root-frame point from a primitive's surface and its gradient.
+
+    kind 0: the chassis box seen from below (distance under its bottom face, only under the face
+    and below the box's top); kind 1: a track (belt box + axle cylinders = a 2D stadium of radius
+    r around the axle segment, over the track's width). Returns (applies, gap, gx, gz).
+    """
+    if abs(u[1] - c[1]) > hext[1]:
+        return False, 0.0, 0.0, 0.0
+    if kind == 0:
+        if abs(u[0] - c[0]) > hext[0] or u[2] > c[2] + hext[2]:
+            return False, 0.0, 0.0, 0.0
+        return True, (c[2] - hext[2]) - u[2], 0.0, -1.0
+    dx = u[0] - c[0]
+    ex = 0.0
+    if dx > hext[0]:
+        ex = dx - hext[0]
+    elif dx < -hext[0]:
+        ex = dx + hext[0]
+    dz = u[2] - c[2]
+    rho = math.sqrt(ex * ex + dz * dz)
+    if rho < 1e-9:
+        return False, 0.0, 0.0, 0.0
+    return True, rho - hext[2], ex / rho, dz / rho
+
+
 @numba.njit(cache=True, nogil=True)
 def _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot, coupling, stiff,
-            want, grad, H, R, dRr, dRp, cq, sq, pb):
+            vc, vcp, nvc, vroot, vkind, vcen, vhalf, want, grad, H, R, dRr, dRp, cq, sq, pb):
     """E(theta) (module docstring); with ``want`` also its gradient and Gauss-Newton Hessian.
 
     Returns (E, deepest penetration m, ok); ok is False when a sample is off the known terrain.
@@ -185,6 +231,53 @@ def _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, ma
                     grad[a] += PENALTY * gap * J[a]
                     for c2 in range(a + 1):
                         H[a, c2] += PENALTY * J[a] * J[c2]
+    # terrain vertices against the primitives' faces (the samples alone miss sharp terrain corners)
+    T = np.empty(3)
+    T[0], T[1], T[2] = x, y, z
+    w = np.empty(3)
+    u = np.empty(3)
+    for i in range(nvc):
+        pidx = vcp[i]
+        root = vroot[pidx]
+        _vertex_local(vc[i], T, R, root, pivot, cq, sq, w, u)
+        applies, gap, gux, guz = _vertex_gap(u, vkind[pidx], vcen[pidx], vhalf[pidx])
+        if not applies or gap >= 0.0:
+            continue
+        E += 0.5 * PENALTY * gap * gap
+        if -gap > pen:
+            pen = -gap
+        if want:
+            dx, dy, dz = vc[i, 0] - x, vc[i, 1] - y, vc[i, 2] - z
+            # dw/dtheta_j (base frame): z -> -R^T e_z, roll -> dRr^T d, pitch -> dRp^T d
+            for a in range(3):
+                if a == 0:
+                    d0, d1, d2 = -R[2, 0], -R[2, 1], -R[2, 2]
+                elif a == 1:
+                    d0 = dRr[0, 0] * dx + dRr[1, 0] * dy + dRr[2, 0] * dz
+                    d1 = dRr[0, 1] * dx + dRr[1, 1] * dy + dRr[2, 1] * dz
+                    d2 = dRr[0, 2] * dx + dRr[1, 2] * dy + dRr[2, 2] * dz
+                else:
+                    d0 = dRp[0, 0] * dx + dRp[1, 0] * dy + dRp[2, 0] * dz
+                    d1 = dRp[0, 1] * dx + dRp[1, 1] * dy + dRp[2, 1] * dz
+                    d2 = dRp[0, 2] * dx + dRp[1, 2] * dy + dRp[2, 2] * dz
+                if root >= 0:
+                    c, s = cq[root], sq[root]
+                    d0, d2 = c * d0 - s * d2, s * d0 + c * d2
+                J[a] = gux * d0 + guz * d2
+            if root >= 0:
+                c, s = cq[root], sq[root]
+                a0, a2 = w[0] - pivot[root, 0], w[2] - pivot[root, 2]
+                dq0, dq2 = -s * a0 - c * a2, c * a0 - s * a2
+                dg = gux * dq0 + guz * dq2
+                for k in range(n - 3):
+                    J[3 + k] = dg * coupling[root, k]
+            else:
+                for k in range(n - 3):
+                    J[3 + k] = 0.0
+            for a in range(n):
+                grad[a] += PENALTY * gap * J[a]
+                for c2 in range(a + 1):
+                    H[a, c2] += PENALTY * J[a] * J[c2]
     if want:
         for a in range(n):
             for c2 in range(a + 1, n):
@@ -354,7 +447,7 @@ def _hull_xy(P, n, idx):
 def solve_state(x, y, yaw, heights, ox, oy, res, reach,
                 pv, proot, n_base, mv, mroot, mass, pivot, coupling, s_lo, s_hi, stiff,
                 fpts, fstart_idx, fparent, foffset, fdir, fstart, finc, fhi, frho, fcom,
-                uv, uroot, scale, weights, flip_tol, max_iter, hull_only,
+                uv, uroot, scale, vroot, vkind, vcen, vhalf, weights, flip_tol, max_iter, hull_only,
                 out_f, out_bogie, out_flip, out_flag, contacts):
     """Solve one state; write its results into the given row views. Returns (code, iters, converged, n_contacts).
 
@@ -441,9 +534,38 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
             gmin = wz - h
     theta[0] = -gmin
 
+    # --- terrain vertices that may meet a chassis or track face during the solve
+    T = np.array([x, y, theta[0]])
+    rows, cols = heights.shape
+    fx0, fy0 = (x - ox) * inv_res, (y - oy) * inv_res
+    rc = reach * inv_res + 1.0
+    j_lo, j_hi = max(0, int(math.floor(fx0 - rc))), min(cols - 1, int(math.ceil(fx0 + rc)))
+    i_lo, i_hi = max(0, int(math.floor(fy0 - rc))), min(rows - 1, int(math.ceil(fy0 + rc)))
+    n_prim = vkind.shape[0]
+    cap = (j_hi - j_lo + 1) * (i_hi - i_lo + 1) * n_prim
+    vc = np.empty((cap, 3))
+    vcp = np.empty(cap, np.int64)
+    nvc = 0
+    wv = np.empty(3)
+    uvv = np.empty(3)
+    vtx = np.empty(3)
+    for i in range(i_lo, i_hi + 1):
+        for j in range(j_lo, j_hi + 1):
+            vtx[0], vtx[1], vtx[2] = ox + j * res, oy + i * res, heights[i, j]
+            for pidx in range(n_prim):
+                _vertex_local(vtx, T, R, vroot[pidx], pivot, cq, sq, wv, uvv)
+                ext = vhalf[pidx, 2] if vkind[pidx] == 1 else 0.0
+                if (abs(uvv[0] - vcen[pidx, 0]) <= vhalf[pidx, 0] + ext + VERTEX_MARGIN
+                        and abs(uvv[1] - vcen[pidx, 1]) <= vhalf[pidx, 1] + VERTEX_MARGIN
+                        and uvv[2] >= vcen[pidx, 2] - vhalf[pidx, 2] - 3.0 * VERTEX_MARGIN):
+                    vc[nvc, 0], vc[nvc, 1], vc[nvc, 2] = vtx[0], vtx[1], vtx[2]
+                    vcp[nvc] = pidx
+                    nvc += 1
+
     # --- Levenberg-Marquardt on E
     E, pen, ok = _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot,
-                         coupling, stiff, True, grad, H, R, dRr, dRp, cq, sq, pb)
+                         coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, True, grad, H, R, dRr, dRp,
+                         cq, sq, pb)
     if not ok:
         return LEFT_MAP, 0, False, 0
     lam = LAMBDA0
@@ -468,7 +590,8 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
         for a in range(1, n):
             moved2 += s2 * (trial[a] - theta[a]) ** 2
         Et, pent, ok = _energy(trial, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot,
-                               coupling, stiff, True, gtr, Htr, R, dRr, dRp, cq, sq, pb)
+                               coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, True, gtr, Htr, R, dRr, dRp,
+                               cq, sq, pb)
         if not ok:
             return LEFT_MAP, iters, False, 0
         if Et <= E:
@@ -511,8 +634,17 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
         if wz - h < gmin:
             gmin = wz - h
     lift = -gmin if gmin < 0.0 else 0.0
+    T[0], T[1], T[2] = x, y, theta[0]
+    vmin = 0.0
+    for i in range(nvc):
+        pidx = vcp[i]
+        _vertex_local(vc[i], T, R, vroot[pidx], pivot, cq, sq, wv, uvv)
+        applies, gap, _, _ = _vertex_gap(uvv, vkind[pidx], vcen[pidx], vhalf[pidx])
+        if applies and gap < vmin:
+            vmin = gap
+    lift = max(lift, -vmin / max(R[2, 2], 0.3))
     theta[0] += lift
-    T = np.array([x, y, theta[0]])
+    T[2] = theta[0]
 
     # --- Algorithm 2, solved geometrically per flipper (each moves alone against the terrain)
     Af = np.empty((3, 3))
@@ -582,7 +714,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
     # --- contacts: base samples and flipper samples within CONTACT_GAP of the terrain
     kmax = contacts.shape[0]
     nc = 0
-    cand = np.empty((n_base + fpts.shape[0], 3))
+    cand = np.empty((n_base + fpts.shape[0] + nvc, 3))
     for i in range(n_base):
         _to_base(pv[i], proot[i], pivot, cq, sq, pb)
         wx = x + R[0, 0] * pb[0] + R[0, 1] * pb[1] + R[0, 2] * pb[2]
@@ -606,6 +738,13 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
             if wz - h < CONTACT_GAP:
                 cand[nc, 0], cand[nc, 1], cand[nc, 2] = wx, wy, wz
                 nc += 1
+    for i in range(nvc):
+        pidx = vcp[i]
+        _vertex_local(vc[i], T, R, vroot[pidx], pivot, cq, sq, wv, uvv)
+        applies, gap, _, _ = _vertex_gap(uvv, vkind[pidx], vcen[pidx], vhalf[pidx])
+        if applies and gap < CONTACT_GAP:
+            cand[nc, 0], cand[nc, 1], cand[nc, 2] = vc[i, 0], vc[i, 1], vc[i, 2]
+            nc += 1
     # the support polygon: 2D convex hull of the contacts (O(K log K)); the costs kernel then only
     # sees its vertices (the hull of a hull is itself, so A is unchanged)
     idx = np.empty(2 * nc + 2, np.int64)
@@ -649,7 +788,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
 def solve_batch(states, heights, ox, oy, res, reach,
                 pv, proot, n_base, mv, mroot, mass, pivot, coupling, s_lo, s_hi, stiff,
                 fpts, fstart_idx, fparent, foffset, fdir, fstart, finc, fhi, frho, fcom,
-                uv, uroot, scale, weights, flip_tol, max_iter, hull_only,
+                uv, uroot, scale, vroot, vkind, vcen, vhalf, weights, flip_tol, max_iter, hull_only,
                 out_f, out_bogie, out_flip, out_flag, contacts, n_contacts, codes, iters, conv):
     """`solve_state` over the rows of ``states`` (N, 3) in parallel; each row writes only its own outputs."""
     n = states.shape[0]
@@ -657,8 +796,8 @@ def solve_batch(states, heights, ox, oy, res, reach,
         c, it, cv, nc = solve_state(states[i, 0], states[i, 1], states[i, 2], heights, ox, oy, res, reach,
                                     pv, proot, n_base, mv, mroot, mass, pivot, coupling, s_lo, s_hi, stiff,
                                     fpts, fstart_idx, fparent, foffset, fdir, fstart, finc, fhi, frho, fcom,
-                                    uv, uroot, scale, weights, flip_tol, max_iter, hull_only,
-                                    out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i])
+                                    uv, uroot, scale, vroot, vkind, vcen, vhalf, weights, flip_tol, max_iter,
+                                    hull_only, out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i])
         codes[i] = c
         iters[i] = it
         conv[i] = cv

@@ -255,6 +255,10 @@ class SolverArrays:
     fparent : (nf,) root of each flipper (-1 chassis, else bogie); frho : (nf,) largest distance of
         a flipper sample from its hinge axis, m; fcom : (nf, 3) centre of mass in the flipper frame.
     uv, uroot : underside samples of G (U, 3) in root frames and their roots.
+    vroot, vkind, vcen, vhalf : the primitives terrain vertices are tested against: root (-1 chassis
+        or a bogie), kind (0 = chassis box from below, 1 = track stadium: belt box + axle cylinders),
+        centre (3,) in the root frame and half extents (3,) (a track: half axle distance, half width,
+        wheel radius), metres.
     """
 
     arrays: RobotArrays
@@ -270,6 +274,10 @@ class SolverArrays:
     fcom: np.ndarray
     uv: np.ndarray
     uroot: np.ndarray
+    vroot: np.ndarray
+    vkind: np.ndarray
+    vcen: np.ndarray
+    vhalf: np.ndarray
 
     def kernel_args(self) -> tuple:
         """The robot arguments of `kernel.solve_state` / `kernel.solve_batch`, in order."""
@@ -277,7 +285,8 @@ class SolverArrays:
         return (self.pv, self.proot, self.n_base, self.mv, self.mroot, a.mass, a.bogie_pivot.reshape(-1, 3),
                 a.coupling, a.s_lo, a.s_hi, a.bogie_stiffness, self.fpts, self.fstart_idx, self.fparent,
                 a.flip_offset.reshape(-1, 3), a.flip_dir, a.flip_start, a.flip_inc, a.flip_hi, self.frho,
-                self.fcom.reshape(-1, 3), self.uv, self.uroot, a.scale)
+                self.fcom.reshape(-1, 3), self.uv, self.uroot, a.scale, self.vroot, self.vkind, self.vcen,
+                self.vhalf)
 
 
 def _flipper_to_root(a: RobotArrays, k: int, p: np.ndarray, alpha: float) -> np.ndarray:
@@ -311,12 +320,22 @@ def solver_arrays(robot: RobotModel, fineness: str = "fine", clearance_spacing: 
     for k in range(nf):
         mv[1 + nb + k] = _flipper_to_root(a, k, a.mass_pts[1 + nb + k][None, :], a.flip_start[k])[0]
     fcom = a.mass_pts[1 + nb:].copy()
+    c = robot.chassis
+    vroot, vkind, vcen, vhalf = [-1], [0], [np.asarray(c.center, float)], [np.asarray(c.size, float) / 2]
+    for t in robot.tracks:
+        name = track_body(robot, t)
+        vroot.append(-1 if t.bogie is None else [b.name for b in robot.bogie_tracks].index(t.name))
+        vkind.append(1)
+        vcen.append(np.asarray(t.center) - body_origin(robot, name))
+        vhalf.append(np.array([t.length / 2, t.width / 2, t.wheel_radius]))
     out = SolverArrays(
         arrays=a, pv=np.ascontiguousarray(np.vstack(pv)), proot=np.concatenate(proot), n_base=int(base.sum()),
         mv=np.ascontiguousarray(mv), mroot=root_of_body.copy(),
         fpts=np.ascontiguousarray(np.vstack(fpts)) if nf else np.zeros((0, 3)),
         fstart_idx=np.asarray(fidx, np.int64), fparent=(a.flip_parent - 1).astype(np.int64),
         frho=np.asarray(frho, dtype=float), fcom=np.ascontiguousarray(fcom),
-        uv=a.under_pts.copy(), uroot=root_of_body[a.under_body].copy())
+        uv=a.under_pts.copy(), uroot=root_of_body[a.under_body].copy(),
+        vroot=np.asarray(vroot, np.int64), vkind=np.asarray(vkind, np.int64), vcen=np.vstack(vcen),
+        vhalf=np.vstack(vhalf))
     _CACHE[key] = out
     return out

@@ -1,0 +1,223 @@
+"""Validate the quasi-static stabiliser against physics (MuJoCo) on a fixed suite of >= 500 states.
+
+Suite: planes 0-25 deg, rough patches 0-20 cm at three correlation lengths, steps up and down,
+stairs, and the NIST arena meshes of ../shared/data/nist (tiled 3 x 3, rasterised at 0.05 m).
+For every state both methods run at the same prescribed (x, y, yaw); the script reports the
+distributions of |droll|, |dpitch|, |dz| and of the cost differences, per terrain family and
+overall, against the targets of issue 3 (median angle <= 0.5 deg, p95 angle <= 2 deg,
+p95 |dz| <= 2 cm). It also re-runs the quasi-static solver at the pose physics drifted to, to tell
+drift apart from disagreement about the rest pose.
+
+Writes docs/quasistatic-validation.md (tables), .json (summary) and .csv (one row per state).
+
+    .venv/bin/python bench/validate_quasistatic.py            # full suite (several minutes)
+    .venv/bin/python bench/validate_quasistatic.py --quick    # ~80 states, for a smoke run
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tracktrav.pipeline import assess_many
+from tracktrav.quasistatic import assess_batch
+from tracktrav.robot.model import RobotModel
+from tracktrav.terrain import generators as gen
+
+ROOT = Path(__file__).resolve().parents[1]
+NIST = ROOT.parent / "shared" / "data" / "nist"
+TARGETS = {"median_angle_deg": 0.5, "p95_angle_deg": 2.0, "p95_dz_m": 0.02}
+
+
+def _states_in(terrain, robot, n, rng, margin=0.25):
+    x0, x1, y0, y1 = terrain.bounds
+    m = robot.reach + margin
+    return np.column_stack([rng.uniform(x0 + m, x1 - m, n), rng.uniform(y0 + m, y1 - m, n),
+                            rng.uniform(-np.pi, np.pi, n)])
+
+
+def suite(robot, quick: bool):
+    """Yield (family, label, terrain, states (n, 3))."""
+    rng = np.random.default_rng(2026)
+    k = 4 if quick else 1  # quick: a quarter of the states
+    for slope in (0, 5, 10, 15, 20, 25):
+        t = gen.plane(3.0, 0.05, slope=np.radians(slope), aspect=0.3)
+        yaws = np.linspace(-np.pi, np.pi, 12 // k, endpoint=False)
+        yield "plane", f"plane {slope} deg", t, np.column_stack([np.zeros_like(yaws), np.zeros_like(yaws), yaws])
+    for rough in (0.0, 0.05, 0.10, 0.15, 0.20):
+        for corr in (0.1, 0.2, 0.4):
+            t = gen.rough(4.0, 0.05, roughness=rough, correlation_length=corr, rng=rng)
+            yield "rough", f"rough {rough:.2f} m corr {corr} m", t, _states_in(t, robot, 16 // k, rng)
+    for height in (0.05, 0.10, 0.15, 0.20, -0.15):
+        t = gen.step(4.0, 0.05, height=height, position=0.0)
+        xs = np.linspace(-0.7, 0.7, 12 // k)
+        yaws = rng.choice([0.0, np.pi, 0.4, -0.4, np.pi / 2], len(xs))
+        yield "step", f"step {height:+.2f} m", t, np.column_stack([xs, rng.uniform(-0.3, 0.3, len(xs)), yaws])
+    for rise, run in ((0.17, 0.29), (0.12, 0.30)):
+        t = gen.stairs(4.0, 0.05, rise=rise, run=run, count=6, start=-0.5)
+        xs = np.linspace(-1.0, 1.4, 20 // k)
+        yaws = rng.choice([0.0, np.pi, 0.2, -0.2], len(xs))
+        yield "stairs", f"stairs {rise}/{run}", t, np.column_stack([xs, rng.uniform(-0.3, 0.3, len(xs)), yaws])
+    from tracktrav.terrain.io import import_terrain
+
+    for name in ("stepfield", "full_ramp", "half_ramp", "elevated_ramps", "stairs_120_solid", "stairs_120"):
+        path = NIST / f"{name}.dae"
+        if not path.exists():
+            continue
+        t = import_terrain(path, 0.05, tile=(3, 3)).terrain
+        yield "nist", f"nist {name}", t, _states_in(t, robot, 16 // k, rng, margin=0.1)
+
+
+def _pct(values, q):
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(np.percentile(v, q)) if len(v) else float("nan")
+
+
+def summarise(rows, keys):
+    out = {}
+    for key in keys:
+        v = [r[key] for r in rows]
+        out[key] = {"median": _pct(v, 50), "p95": _pct(v, 95), "max": _pct(v, 100)}
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--robot", default="talos")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "quasistatic-validation"))
+    args = ap.parse_args()
+    robot = RobotModel.load(args.robot)
+    rows = []
+    t_phys = t_qs = 0.0
+    n_phys = 0
+    for family, label, terrain, states in suite(robot, args.quick):
+        t0 = time.perf_counter()
+        p = assess_many(terrain, robot, states, method="physics", workers=1)
+        t_phys += time.perf_counter() - t0
+        n_phys += len(states)
+        t0 = time.perf_counter()
+        q = assess_batch(terrain, robot, states)
+        t_qs += time.perf_counter() - t0
+        # the quasi-static answer at the pose physics drifted to (separates drift from disagreement)
+        drifted = np.column_stack([p.x, p.y, p.yaw])
+        ok = p.valid & np.isfinite(drifted).all(axis=1)
+        qd = assess_batch(terrain, robot, np.where(ok[:, None], drifted, states))
+        for i in range(len(states)):
+            if not (p.valid[i] and q.valid[i]):
+                rows.append({"family": family, "terrain": label, "x": states[i, 0], "y": states[i, 1],
+                             "yaw_deg": np.degrees(states[i, 2]), "valid": False,
+                             "reason": p.reason[i] or q.reason[i]})
+                continue
+            r = {"family": family, "terrain": label, "x": states[i, 0], "y": states[i, 1],
+                 "yaw_deg": float(np.degrees(states[i, 2])), "valid": True, "reason": "",
+                 "phys_converged": bool(p.converged[i]), "qs_converged": bool(q.converged[i]),
+                 "qs_iterations": int(q.steps[i]),
+                 "drift_xy_m": float(np.hypot(p.dx[i], p.dy[i])), "drift_yaw_deg": float(np.degrees(p.dyaw[i]))}
+            for name in ("z", "roll", "pitch", "G", "O", "A"):
+                scale = 1.0 if name in ("z", "G", "O", "A") else 180 / np.pi
+                unit = "_m" if name in ("z", "G") else ("_deg" if scale != 1.0 else "")
+                r[f"phys_{name}{unit}"] = float(getattr(p, name)[i] * scale)
+                r[f"qs_{name}{unit}"] = float(getattr(q, name)[i] * scale)
+                r[f"abs_d{name}{unit}"] = abs(r[f"phys_{name}{unit}"] - r[f"qs_{name}{unit}"])
+                if name in ("z", "roll", "pitch"):
+                    r[f"abs_d{name}{unit}_at_drifted"] = float(abs(getattr(p, name)[i] - getattr(qd, name)[i]) * scale)
+            r["abs_dangle_deg"] = max(r["abs_droll_deg"], r["abs_dpitch_deg"])
+            r["abs_dbogie_deg"] = float(np.degrees(np.abs(p.bogie_angles[i] - q.bogie_angles[i]).max()))
+            r["abs_dflipper_deg"] = float(np.degrees(np.abs(p.flipper_angles[i] - q.flipper_angles[i]).max()))
+            rows.append(r)
+        done = [r for r in rows if r.get("valid") and r["terrain"] == label]
+        if done:
+            print(f"{label:32s} n={len(done):3d}  med|dang|={np.median([r['abs_dangle_deg'] for r in done]):5.2f} deg  "
+                  f"max|dang|={max(r['abs_dangle_deg'] for r in done):6.2f} deg  "
+                  f"med|dz|={1e3 * np.median([r['abs_dz_m'] for r in done]):5.1f} mm", flush=True)
+
+    valid = [r for r in rows if r["valid"]]
+    keys = ["abs_droll_deg", "abs_dpitch_deg", "abs_dangle_deg", "abs_dz_m", "abs_dG_m", "abs_dO", "abs_dA",
+            "abs_dbogie_deg", "abs_dflipper_deg", "abs_droll_deg_at_drifted", "abs_dpitch_deg_at_drifted",
+            "abs_dz_m_at_drifted", "drift_xy_m", "drift_yaw_deg"]
+    overall = summarise(valid, keys)
+    families = {f: summarise([r for r in valid if r["family"] == f], keys)
+                for f in dict.fromkeys(r["family"] for r in valid)}
+    counts = {f: sum(r["family"] == f for r in valid) for f in families}
+    angles = [r["abs_droll_deg"] for r in valid] + [r["abs_dpitch_deg"] for r in valid]
+    met = {"median_angle_deg": _pct(angles, 50), "p95_angle_deg": _pct(angles, 95),
+           "p95_dz_m": overall["abs_dz_m"]["p95"]}
+    summary = {
+        "robot": args.robot, "states": len(rows), "valid": len(valid), "counts": counts,
+        "machine": {"processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count()},
+        "targets": TARGETS, "measured": met,
+        "targets_met": {k: bool(met[k] <= TARGETS[k]) for k in TARGETS},
+        "overall": overall, "families": families,
+        "physics_states_per_s": n_phys / t_phys, "quasistatic_states_per_s_incl_compile": n_phys / t_qs,
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(summary, indent=1))
+    fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("family", "terrain", "x", "y", "yaw_deg"), k))
+    with open(out.with_suffix(".csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    write_markdown(out.with_suffix(".md"), summary, valid)
+    print(json.dumps({"measured": met, "targets_met": summary["targets_met"], "valid": len(valid),
+                      "states": len(rows)}, indent=1))
+
+
+def write_markdown(path, s, valid):
+    def row(name, stats, keys):
+        return f"| {name} | " + " | ".join(
+            f"{stats[k]['median']:.3g} / {stats[k]['p95']:.3g} / {stats[k]['max']:.3g}" for k in keys) + " |"
+
+    keys = ["abs_droll_deg", "abs_dpitch_deg", "abs_dz_m", "abs_dG_m", "abs_dO", "abs_dA", "abs_dflipper_deg"]
+    lines = [
+        "# Quasi-static vs physics: validation",
+        "",
+        f"Generated by `bench/validate_quasistatic.py` (robot `{s['robot']}`, {s['valid']} valid states of "
+        f"{s['states']}; machine: {s['machine']['processor']}, {s['machine']['cpu_count']} CPUs). "
+        "Both methods at the same prescribed (x, y, yaw); physics = MuJoCo Algorithm 1 + 2 with default "
+        "`AssessOptions`. Per-state rows: `quasistatic-validation.csv`; summary: `quasistatic-validation.json`.",
+        "",
+        "## Targets (issue 3)",
+        "",
+        "| measure | target | measured | met |",
+        "|---|---|---|---|",
+        f"| median angle difference (roll and pitch) | <= 0.5 deg | {s['measured']['median_angle_deg']:.3f} deg | "
+        f"{s['targets_met']['median_angle_deg']} |",
+        f"| 95th percentile angle difference | <= 2 deg | {s['measured']['p95_angle_deg']:.3f} deg | "
+        f"{s['targets_met']['p95_angle_deg']} |",
+        f"| 95th percentile abs(dz) | <= 2 cm | {100 * s['measured']['p95_dz_m']:.2f} cm | {s['targets_met']['p95_dz_m']} |",
+        "",
+        "## Distributions (median / p95 / max of the absolute difference)",
+        "",
+        "| family (n) | roll deg | pitch deg | z m | G m | O | A | flipper deg |",
+        "|---|---|---|---|---|---|---|---|",
+        row(f"all ({s['valid']})", s["overall"], keys),
+    ]
+    lines += [row(f"{f} ({s['counts'][f]})", st, keys) for f, st in s["families"].items()]
+    dk = ["abs_droll_deg_at_drifted", "abs_dpitch_deg_at_drifted", "abs_dz_m_at_drifted", "drift_xy_m", "drift_yaw_deg"]
+    lines += ["", "## Drift: quasi-static re-run at the pose physics drifted to", "",
+              "| family | roll deg | pitch deg | z m | physics drift xy m | drift yaw deg |", "|---|---|---|---|---|---|",
+              row("all", s["overall"], dk)]
+    lines += [row(f, st, dk) for f, st in s["families"].items()]
+    worst = sorted(valid, key=lambda r: -r["abs_dangle_deg"])[:12]
+    lines += ["", "## Largest disagreements", "",
+              "| terrain | x | y | yaw deg | phys roll/pitch deg | qs roll/pitch deg | phys z | qs z | drift xy m |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['terrain']} | {r['x']:.2f} | {r['y']:.2f} | {r['yaw_deg']:.0f} | "
+              f"{r['phys_roll_deg']:.1f} / {r['phys_pitch_deg']:.1f} | {r['qs_roll_deg']:.1f} / {r['qs_pitch_deg']:.1f} | "
+              f"{r['phys_z_m']:.3f} | {r['qs_z_m']:.3f} | {r['drift_xy_m']:.3f} |" for r in worst]
+    lines.append("")
+    Path(path).write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
