@@ -81,8 +81,10 @@ def _pcd(tmp_path, header, body=b""):
     ("VERSION 0.7\nCOLOUR red\nDATA ascii\n", b"", "unknown line 'COLOUR red'"),
     ("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nPOINTS 2\nDATA ascii\n", b"1 2 3\n",
      "truncated PCD: 2 points of 3 values need 6"),
-    ("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nPOINTS 1\nDATA ascii\n", b"1 nan 3\n",
+    ("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nPOINTS 1\nDATA ascii\n", b"nan nan nan\n",
      "no valid points"),
+    ("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nPOINTS 1\nDATA ascii\n", b"1 nan 3\n",
+     "NaN in some coordinates only"),
 ])
 def test_bad_pcd_files_give_one_line_errors(tmp_path, header, body, message):
     with pytest.raises(InputError, match=message.replace("(", r"\(")) as info:
@@ -294,3 +296,23 @@ def test_dem_from_points_keeps_counts_and_fill_mask():
     assert d.terrain.unknown_fraction == 0
     with pytest.raises(InputError, match="no cell has at least 2 point"):
         dem_from_points(pts, 0.1, min_points=2)
+
+
+def test_partly_nan_points_are_malformed(tmp_path):
+    (tmp_path / "c.xyz").write_text("0 0 0\n1 nan 2\n1 1 1\n")
+    with pytest.raises(InputError, match="1 point\\(s\\) have NaN in some coordinates only, or inf \\(first at point 1\\)"):
+        load_points(tmp_path / "c.xyz")
+    (tmp_path / "i.xyz").write_text("1 1 inf\n")
+    with pytest.raises(InputError, match="or inf"):
+        load_points(tmp_path / "i.xyz")
+
+
+def test_missing_extra_names_the_io_extra(monkeypatch, tmp_path):
+    import sys
+
+    from tracktrav.errors import MissingExtraError
+
+    monkeypatch.setitem(sys.modules, "laspy", None)  # makes `import laspy` fail
+    (tmp_path / "c.las").write_bytes(b"LASF")
+    with pytest.raises(MissingExtraError, match=r"pip install 'tracktrav\[io\]'"):
+        load_points(tmp_path / "c.las")

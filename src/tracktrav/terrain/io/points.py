@@ -21,10 +21,21 @@ CLOUD_SUFFIXES = (".pcd", ".ply", ".las", ".laz", ".xyz", ".txt", ".csv", ".pts"
 
 
 def no_return_mask(points) -> np.ndarray:
-    """True for rows that are not real returns: any NaN/inf coordinate, or exactly (0, 0, 0)
+    """True for rows that are not real returns: all three coordinates NaN, or exactly (0, 0, 0)
     (lidar drivers write both for beams that saw nothing). Shape (N,)."""
     pts = np.asarray(points, dtype=np.float64)
-    return ~np.isfinite(pts).all(axis=1) | (pts == 0).all(axis=1)
+    return np.isnan(pts).all(axis=1) | (pts == 0).all(axis=1)
+
+
+def check_cloud_values(points, path) -> None:
+    """Raise `InputError` for rows that are neither a return nor a no-return: some coordinates NaN
+    and others not, or any coordinate +/-inf."""
+    pts = np.asarray(points, dtype=np.float64)
+    nan = np.isnan(pts)
+    bad = (nan.any(axis=1) & ~nan.all(axis=1)) | np.isinf(pts).any(axis=1)
+    if bad.any():
+        raise InputError(f"{path}: {int(bad.sum())} point(s) have NaN in some coordinates only, or inf (first at "
+                         f"point {int(np.argmax(bad))}); a no-return point must be NaN (or 0) in x, y and z")
 
 
 def load_points(path, *, drop_no_return: bool = True) -> np.ndarray:
@@ -34,7 +45,8 @@ def load_points(path, *, drop_no_return: bool = True) -> np.ndarray:
     ----------
     path : str or Path
     drop_no_return : bool
-        Drop NaN and all-zero rows (no return), as organised lidar clouds keep them.
+        Drop all-NaN and all-zero rows (no return), as organised lidar clouds keep them. Rows with
+        NaN in only some coordinates, or with inf, are malformed: `InputError`.
 
     Raises
     ------
@@ -53,6 +65,7 @@ def load_points(path, *, drop_no_return: bool = True) -> np.ndarray:
         raise InputError(f"point cloud file {path}: unknown format {suffix or '(none)'}; expected one of "
                          f"{' '.join(CLOUD_SUFFIXES)}")
     points = reader(path)
+    check_cloud_values(points, path)
     if drop_no_return:
         points = points[~no_return_mask(points)]
     if len(points) == 0:
