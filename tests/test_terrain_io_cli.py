@@ -132,7 +132,7 @@ def calib(tmp_path):
 
 @pytest.mark.parametrize("args,message", [
     (["{tmp}/missing.pcd", "-o", "{tmp}/o.npz"], "terrain source {tmp}/missing.pcd does not exist"),
-    (["{tmp}/c.foo", "-o", "{tmp}/o.npz"], "unknown format .foo"),
+    (["{tmp}/c.foo", "-o", "{tmp}/o.npz"], "unsupported format .foo"),
     (["{tmp}/bad.pcd", "-o", "{tmp}/o.npz"], "malformed PCD header"),
     (["{cloud}", "-o", "{tmp}/o.npz", "--transform", "2,0,0,0,0,1,0,0,0,0,1,0"], "is not rigid"),
     (["{cloud}", "-o", "{tmp}/o.npz", "--transform", "1,2,3"], "12 (3x4) or 16 (4x4) numbers"),

@@ -140,5 +140,5 @@ def test_unknown_dem_suffixes(tmp_path, dem):
     with pytest.raises(InputError, match="unsupported format .asc"):
         save_terrain(dem, tmp_path / "d.asc")
     (tmp_path / "d.asc").write_text("x")
-    with pytest.raises(InputError, match="unknown format .asc"):
+    with pytest.raises(InputError, match="unsupported format .asc"):
         load_terrain(tmp_path / "d.asc")

@@ -49,7 +49,7 @@ def source_kind(path) -> str:
     if suffix in CLOUD_SUFFIXES:
         return "cloud"
     known = sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES + DEM_SUFFIXES))
-    raise InputError(f"terrain source {path}: unknown format {suffix or '(none)'}; expected one of {' '.join(known)}")
+    raise InputError(f"terrain source {path}: unsupported format {suffix or '(none)'}; expected one of {' '.join(known)}")
 
 
 def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_range: float = 0.0,
