@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError
-from ..clouds import (DemLayers, check_rigid_transform, crop_box_mask, dem_from_points, outlier_mask,
+from ..clouds import (DemLayers, check_points, check_rigid_transform, crop_box_mask, dem_from_points, outlier_mask,
                       range_mask, transform_points)
 from .cloud_npz import npz_is_cloud
 from .meshes import MESH_SUFFIXES, dem_from_mesh_file
@@ -85,7 +85,7 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
     """
     if method not in METHODS:
         raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    pts = np.asarray(points, dtype=np.float64)
+    pts = check_points(points)
     if min_range or max_range is not None:
         pts = pts[range_mask(pts, min_range, max_range)]
         if len(pts) == 0:
