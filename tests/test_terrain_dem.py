@@ -71,5 +71,5 @@ def test_bad_terrain_files_give_one_line_errors(tmp_path, make, message):
 
 def test_unsupported_suffix(tmp_path):
     (tmp_path / "x.foo").write_text("")
-    with pytest.raises(InputError, match="unknown format .foo"):
+    with pytest.raises(InputError, match=r"format .foo; expected one of"):
         Terrain.load(tmp_path / "x.foo")
