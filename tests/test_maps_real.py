@@ -112,5 +112,5 @@ def test_cli_map_with_the_real_solver(capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 0, err
     cm = CostMap.load(tmp_path / "m.npz")
-    assert cm.valid.sum() == 100 and "100 states assessed" in out and "100 valid (100.0%)" in out
+    assert cm.valid.sum() == 100 and "100 states (robot fits) done in" in out and "100 valid (100.0%)" in out
     assert (tmp_path / "m_A.png").exists()

@@ -65,7 +65,7 @@ def map_command(
     valid = int(cm.valid.sum())
     unstable = int((cm.valid & (cm.layers["A"] > 1)).sum())
     typer.echo(f"wrote {output}: {rows} x {cols} cells at {cm.resolution:g} m x {cm.n_yaw} yaws ({r.name}, "
-               f"{method}); {n_fit} states assessed in {seconds:.1f} s, {valid} valid "
+               f"{method}); {n_fit} states (robot fits) done in {seconds:.1f} s, {valid} valid "
                f"({100 * valid / max(n_fit, 1):.1f}%), {unstable} unstable (A > 1)")
     if tif:
         tif_path = output.with_suffix(".tif")

@@ -26,7 +26,7 @@ POSE_LAYERS = ("z", "roll", "pitch")
 COST_LAYERS = ("G", "O", "A")
 REASON_VALID = ""
 REASON_NO_FIT = "the robot does not fit here: too near the terrain edge"
-STATES_PER_CHUNK = {"quasistatic": 65536, "physics": 1}  # at least one map row per chunk
+STATES_PER_CHUNK = {"quasistatic": 16384, "physics": 1}  # at least one map row per chunk
 
 
 def flipper_layer(name: str) -> str:
@@ -216,7 +216,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
         Save each finished chunk there and, if it already holds finished rows of a run with the
         same inputs, reuse them (a run with different inputs raises `InputError`). The caller
         removes it once the map is saved.
-    chunk_rows : map rows per `assess_many` call (default: 1 for physics, about 65,536 states
+    chunk_rows : map rows per `assess_many` call (default: 1 for physics, about 16,384 states
         for quasistatic).
     cost_scales : `CostScales` or (G, O, A) for the combined cost (default ``CostScales()``).
 
