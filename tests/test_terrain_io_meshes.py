@@ -145,3 +145,35 @@ def test_tile_validation():
     assert vv[:, 0].min() == pytest.approx(-1.5) and vv[:, 0].max() == pytest.approx(3.5)
     with pytest.raises(InputError, match="tile pitch must be > 0"):
         tile_mesh(v, f, 2, 2, pitch=0.0)
+
+
+def test_scene_yaml_places_and_tiles_meshes(tmp_path):
+    v, f = ramp_mesh()
+    save_mesh(tmp_path / "ramp.obj", v, f)
+    (tmp_path / "scene.yaml").write_text(
+        "meshes:\n"
+        "  - mesh: ramp.obj\n    at: [0, 0, 0]\n    tile: [1, 2]\n"
+        "  - mesh: ramp.obj\n    at: [4, 0, 0.5]\n    yaw_deg: 180\n")
+    d = import_terrain(tmp_path / "scene.yaml", 0.1)
+    x, y = d.terrain.xy_grid()
+    h = d.terrain.heights
+    first = (x < 2) & (y > -0.5) & (y < 1.5)  # two 1 m-wide ramps side by side, centred on y = 0.5
+    np.testing.assert_allclose(h[first], 0.25 * x[first], atol=1e-9)
+    second = (x > 2) & (x < 4) & (y > -1) & (y < 0)  # turned half round about (4, 0): rises along -x
+    np.testing.assert_allclose(h[second], 0.5 + 0.25 * (4 - x[second]), atol=1e-9)
+
+
+@pytest.mark.parametrize("text,message", [
+    ("meshes: []\n", "non-empty list 'meshes'"),
+    ("meshes:\n  - at: [0, 0]\n", "must be a mapping with a 'mesh' file"),
+    ("meshes:\n  - mesh: ramp.obj\n    at: [0]\n", "'at' must be \\[x, y\\] or \\[x, y, z\\]"),
+    ("meshes:\n  - mesh: ramp.obj\n    yaw: 3\n", "unknown key\\(s\\) yaw"),
+    ("meshes:\n  - mesh: nothere.obj\n", "does not exist"),
+    ("meshes: [\n", "not valid YAML"),
+])
+def test_bad_scene_files(tmp_path, text, message):
+    v, f = ramp_mesh()
+    save_mesh(tmp_path / "ramp.obj", v, f)
+    (tmp_path / "scene.yaml").write_text(text)
+    with pytest.raises(InputError, match=message):
+        import_terrain(tmp_path / "scene.yaml", 0.1)

@@ -83,7 +83,7 @@ def _tiling(text: str) -> tuple[int, int]:
 @app.command("import")
 def import_(
     source: Path = typer.Argument(..., help="point cloud (.pcd .ply .las .laz .xyz .csv .npz), mesh (.obj .stl .ply "
-                                            ".dae), or DEM (.tif .png .npz)"),
+                                            ".dae), scene of placed meshes (.yaml), or DEM (.tif .png .npz)"),
     output: Path = typer.Option(..., "-o", "--output", help="DEM file to write (.npz keeps counts/filled layers; .tif)"),
     resolution: float = typer.Option(0.05, "-r", "--resolution", help="cell size, m (PNG: metres per pixel)"),
     transform: str = typer.Option(None, help="cloud: rigid sensor-to-terrain transform: 12/16 numbers (row-major "

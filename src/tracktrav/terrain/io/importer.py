@@ -18,14 +18,15 @@ from .cloud_npz import npz_is_cloud
 from .meshes import MESH_SUFFIXES, dem_from_mesh_file
 from .ply import ply_face_count
 from .points import CLOUD_SUFFIXES, load_points
+from .scene import SCENE_SUFFIXES, dem_from_scene_file
 
 DEM_SUFFIXES = (".npz", ".tif", ".tiff", ".png")
 METHODS = ("bin", "svm")
 
 
 def source_kind(path) -> str:
-    """``'cloud'``, ``'mesh'`` or ``'dem'`` for a terrain source file, by suffix (and content for
-    `.ply` and `.npz`).
+    """``'cloud'``, ``'mesh'``, ``'scene'`` (a YAML of placed meshes) or ``'dem'`` for a terrain
+    source file, by suffix (and content for `.ply` and `.npz`).
 
     Raises
     ------
@@ -46,9 +47,11 @@ def source_kind(path) -> str:
         return "dem"
     if suffix in MESH_SUFFIXES:
         return "mesh"
+    if suffix in SCENE_SUFFIXES:
+        return "scene"
     if suffix in CLOUD_SUFFIXES:
         return "cloud"
-    known = sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES + DEM_SUFFIXES))
+    known = sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES + DEM_SUFFIXES + SCENE_SUFFIXES))
     raise InputError(f"terrain source {path}: unsupported format {suffix or '(none)'}; expected one of {' '.join(known)}")
 
 
@@ -128,7 +131,8 @@ def import_terrain(source, resolution: float | None = None, *, tile=(1, 1), pitc
     ----------
     source : str or Path
         A point cloud (PCD, PLY, LAS/LAZ, XYZ/CSV, NPZ ``cloud``), a mesh (OBJ, STL, PLY with faces,
-        DAE, ...), or a DEM (NPZ, GeoTIFF, PNG heightmap).
+        DAE, ...), a scene YAML of placed meshes (`terrain.io.scene`), or a DEM (NPZ, GeoTIFF, PNG
+        heightmap).
     resolution : float, metres per cell
         Required for clouds and meshes; for a PNG heightmap the pixel size (unless stored in it);
         ignored for NPZ and GeoTIFF DEMs.
@@ -158,11 +162,15 @@ def import_terrain(source, resolution: float | None = None, *, tile=(1, 1), pitc
             return points_to_dem(points, resolution, **cloud_options)
         except InputError as exc:
             raise InputError(f"{path}: {exc}") from None
-    if kind == "mesh":
+    if kind in ("mesh", "scene"):
         if resolution is None:
             raise InputError("a resolution is needed to rasterise a mesh")
         if cloud_options.get("transform") is not None:
             raise InputError("--transform applies to point clouds; a mesh is used in its own frame (z up)")
+        if kind == "scene":
+            if tuple(tile) != (1, 1):
+                raise InputError("a scene file tiles its meshes itself (its 'tile' entries); drop --tile")
+            return dem_from_scene_file(path, resolution)
         return dem_from_mesh_file(path, resolution, tile=tile, pitch=pitch)
     if tuple(tile) != (1, 1):
         raise InputError("tiling applies to meshes only")
