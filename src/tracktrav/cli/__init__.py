@@ -13,6 +13,8 @@ import typer
 
 from ..errors import TracktravError
 from . import assess as _assess
+from . import learn as _learn
+from . import maps as _maps
 from . import robot as _robot
 from . import terrain as _terrain
 
@@ -21,8 +23,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 app.add_typer(_terrain.app, name="terrain")
 app.add_typer(_robot.app, name="robot")
 _assess.register(app)
-from . import learn as _learn; _learn.register(app)  # noqa: E402,E702
-from . import maps as _maps; _maps.register(app)  # noqa: E402,E702
+_learn.register(app)
+_maps.register(app)
 
 
 def main(argv: list[str] | None = None) -> int:
