@@ -316,3 +316,18 @@ def test_missing_extra_names_the_io_extra(monkeypatch, tmp_path):
     (tmp_path / "c.las").write_bytes(b"LASF")
     with pytest.raises(MissingExtraError, match=r"pip install 'tracktrav\[io\]'"):
         load_points(tmp_path / "c.las")
+
+
+@pytest.mark.parametrize("statistic,q", [("median", 50), ("p90", 90), ("p0", 0), (100, 100), ("mean", None)])
+def test_binning_matches_a_per_cell_reference(statistic, q):
+    rng = np.random.default_rng(11)
+    pts = np.column_stack([rng.uniform(0, 1, 3000), rng.uniform(0, 0.6, 3000), rng.normal(5.0, 2.0, 3000)])
+    h, counts, origin = bin_points(pts, 0.2, statistic)
+    j = np.floor((pts[:, 0] - origin[0]) / 0.2 + 0.5).astype(int)
+    i = np.floor((pts[:, 1] - origin[1]) / 0.2 + 0.5).astype(int)
+    for a in range(h.shape[0]):
+        for b in range(h.shape[1]):
+            z = pts[(i == a) & (j == b), 2]
+            assert counts[a, b] == len(z)
+            expected = z.mean() if q is None else np.percentile(z, q)
+            assert h[a, b] == pytest.approx(expected, abs=1e-9)

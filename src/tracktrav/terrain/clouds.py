@@ -292,7 +292,9 @@ def bin_points(points, resolution: float, statistic="max", bounds=None):
         np.minimum.at(acc, flat, z)
         out[seen] = acc[seen]
     elif flat.size:
-        order = np.lexsort((z, flat))
+        # one float key sorts by cell, then by height within the cell (faster than lexsort)
+        z_lo, z_span = z.min(), max(float(np.ptp(z)), 1e-12)
+        order = np.argsort(flat + (z - z_lo) / (z_span * (1 + 1e-9)) * 0.999)
         zs = z[order]
         cells = np.flatnonzero(seen)
         starts = np.concatenate([[0], np.cumsum(counts[cells])[:-1]])
