@@ -67,7 +67,8 @@ def register(app: typer.Typer) -> None:
         s = result.stats
         console.print(f"samples: {samples} ({s.existing} already there, {s.written} evaluated now"
                       + (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s" if s.written else "") + ")")
-        console.print(f"valid {result.summary['valid']}, converged {result.summary['converged']}")
+        console.print(f"valid {result.summary['valid']}, converged {result.summary['converged']}, tipped over or "
+                      f"slid off the patch {result.summary['tipped']} (left out of the cost fits)")
         console.print("held-out accuracy (R2, MAE; band = share inside the 10-90 % band):")
         for line in report.accuracy_lines(result.model.metrics):
             console.print("  " + line, highlight=False)

@@ -142,6 +142,7 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
                "sampler": m.sampler, "ranges": m.ranges.to_dict(), "samples": int(samples),
                "valid": int(np.asarray(columns["valid"], bool).sum()),
                "converged": int(np.asarray(columns["converged"], bool).sum()),
+               "tipped": int(model.info.get("n_tipped", 0)),
                "this_run": {"written": stats.written, "existing": stats.existing, "seconds": stats.seconds,
                             "samples_per_s": stats.samples_per_s},
                "accuracy": model.metrics, "timings_ms": timings, "machine": report.machine()}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import require
-from ..learn.regression import SPREAD_Z, MobilityModel, complexity
+from ..learn.regression import SPREAD_Z, MobilityModel, complexity, tipped_rows
 
 LABELS = {"G": "Ground clearance G", "O": "Orientation O", "A": "Angle stability A"}
 
@@ -31,12 +31,23 @@ def plot_mobility(columns: dict, model: MobilityModel, path=None, *, targets=("G
 
     targets = [t for t in targets if t in model.trend]
     valid = np.asarray(columns["valid"], bool)
+    tipped = np.zeros(len(valid), bool)
+    tipped[valid] = tipped_rows(columns, np.flatnonzero(valid), model.window_half_size)
+    upright = valid & ~tipped
     c = complexity(np.asarray(columns["slope"], float), np.asarray(columns["roughness"], float), model.scales)
     grid = np.linspace(0.0, max(2.0, float(np.nanmax(c[valid])) if valid.any() else 2.0), 200)
     fig, axes = plt.subplots(len(targets), 1, figsize=(6.4, 2.4 * len(targets)), sharex=True, squeeze=False)
     for ax, name in zip(axes[:, 0], targets):
         y = np.asarray(columns[name], float)
-        ax.scatter(c[valid], y[valid], s=3, alpha=0.35, color="0.35", linewidths=0, label="samples")
+        ax.scatter(c[upright], y[upright], s=3, alpha=0.35, color="0.35", linewidths=0, label="samples")
+        finite = y[upright][np.isfinite(y[upright])]
+        if len(finite):
+            top = float(np.percentile(finite, 99.5)) * 1.1
+            bottom = min(0.0, float(finite.min()))
+            ax.set_ylim(bottom, top)
+            if tipped.any():  # tipped over or slid off: drawn at the top edge, not fitted
+                ax.scatter(c[tipped], np.full(int(tipped.sum()), top * 0.985), s=8, marker="x", color="tab:red",
+                           linewidths=0.8, label=f"tipped / slid off ({int(tipped.sum())})")
         mean, sigma = model.trend_at(name, grid)
         ax.fill_between(grid, mean - SPREAD_Z * sigma, mean + SPREAD_Z * sigma, color="tab:blue", alpha=0.2,
                         label="10-90 % band")
@@ -47,10 +58,11 @@ def plot_mobility(columns: dict, model: MobilityModel, path=None, *, targets=("G
             ax.set_title(f"{LABELS.get(name, name)}: trend R² {m['trend_r2']:.2f}, model R² {m['r2']:.2f}",
                          fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="upper left", fontsize=8)
+    axes[0, 0].legend(loc="upper left", fontsize=7)
     slope_max, rough_max = np.degrees(model.scales[0]), model.scales[1]
     axes[-1, 0].set_xlabel(f"terrain complexity = slope/{slope_max:.0f}° + roughness/{rough_max:.2f} m")
-    fig.suptitle(f"Mobility of {model.robot_name} ({model.method}, {int(valid.sum())} samples)", fontsize=10)
+    fig.suptitle(f"Mobility of {model.robot_name} ({model.method}, {int(valid.sum())} samples; y axes clipped at "
+                 "the 99.5th percentile)", fontsize=9)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=120)
