@@ -5,7 +5,10 @@ exactly N x N cells. Prints each run, the median of the runs, states per second,
 time spent in `assess_many` itself (the maps layer's own overhead is the rest) and the machine.
 Target (issue 3): the 640,000-state map in <= 5 s.
 
-    python bench/bench_maps.py [--cells 200] [--yaws 16] [--repeats 3] [--scaling]
+    python bench/bench_maps.py [--cells 200] [--yaws 16] [--repeats 3] [--scaling] [--overhead]
+
+--overhead times the maps layer alone on the full map: the stabiliser is replaced by one that
+returns a filled batch at once (building the states, storing the layers, the summaries over yaw).
 """
 
 from __future__ import annotations
@@ -36,6 +39,33 @@ def timed_map(terrain, robot, yaws, method):
     return time.perf_counter() - t0, cm
 
 
+def null_batch(terrain, robot, states, *, method, options, workers):
+    """A stabiliser that answers at once: every state valid, constant costs (for --overhead).
+
+    It returns only the fields the maps layer reads, so the time is the maps layer's own."""
+    from types import SimpleNamespace
+
+    n = len(states)
+    const = np.full(n, 0.1)
+    return SimpleNamespace(valid=np.ones(n, bool), reason=[""] * n, z=const, roll=const, pitch=const, G=const,
+                           O=const, A=const, flipper_angles=np.zeros((n, robot.n_flippers)))
+
+
+def overhead(cells, yaws, repeats, robot, options):
+    from tracktrav.maps import _batch
+
+    terrain = terrain_for(cells, robot, options)
+    real = _batch.run_batch
+    _batch.run_batch = null_batch
+    try:
+        runs = [timed_map(terrain, robot, yaws, "quasistatic")[0] for _ in range(repeats)]
+    finally:
+        _batch.run_batch = real
+    n = cells * cells * yaws
+    print(f"maps layer alone (null stabiliser), {cells} x {cells} x {yaws} = {n} states: runs "
+          f"{', '.join(f'{s:.2f}' for s in runs)} s; median {statistics.median(runs):.2f} s")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells", type=int, default=200, help="map side in cells where the robot fits")
@@ -43,12 +73,16 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--method", default="quasistatic")
     parser.add_argument("--scaling", action="store_true", help="also time maps of 1/8, 1/4, 1/2 the cells")
+    parser.add_argument("--overhead", action="store_true", help="only time the maps layer with a null stabiliser")
     args = parser.parse_args()
     robot = tracktrav.Robot.load("talos")
     options = tracktrav.AssessOptions()
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",) * 3
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load average {load[0]:.2f} at start; numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}")
+    if args.overhead:
+        overhead(args.cells, args.yaws, args.repeats, robot, options)
+        return
     cost_map(terrain_for(4, robot, options), robot, yaws=2, method=args.method)  # compile / warm up
 
     sizes = [args.cells]
