@@ -165,3 +165,21 @@ def test_arcs_bad_png_suffix(capsys, fake, dem, tmp_path):
     code, _, err = run(capsys, "arcs", dem, "--robot", "talos", "--x", 0, "--y", 0, "--yaw", 0, "--length", 0.3,
                        "--png", tmp_path / "fan.jpg")
     assert code == 2 and "must be a .png file" in err
+
+
+def test_map_without_the_extras_skips_tif_and_png_naming_them(capsys, fake, dem, tmp_path, monkeypatch):
+    from tracktrav.errors import MissingExtraError
+    from tracktrav.maps import io as maps_io
+    from tracktrav.viz import maps as viz_maps
+
+    def missing(module, extra):
+        raise MissingExtraError(module, extra)
+
+    monkeypatch.setattr(maps_io, "require", missing)
+    monkeypatch.setattr(viz_maps, "require", missing)
+    code, _, err = run(capsys, "map", dem, "--robot", "talos", "--yaws", 2, "--stride", 3, "-o", tmp_path / "m.npz")
+    assert code == 0
+    assert "GeoTIFF skipped: rasterio is needed for this; install it with: pip install 'tracktrav[io]'" in err
+    assert "PNG heat maps skipped: matplotlib is needed for this; install it with: pip install 'tracktrav[viz]'" in err
+    assert (tmp_path / "m.npz").exists() and not (tmp_path / "m.tif").exists()
+    assert not (tmp_path / "m_G.png").exists()
