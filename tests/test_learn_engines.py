@@ -90,3 +90,11 @@ def test_bad_engine_input():
     with pytest.raises(InputError, match="workers must be an integer >= 1, got 2.5"):
         check_workers(2.5)
     assert check_workers(None) >= 1
+
+
+def test_physics_samples_are_the_same_in_process_and_in_the_pool(talos, tmp_path):
+    generate(talos, tmp_path / "one", 4, workers=1, chunk_size=4)
+    generate(talos, tmp_path / "two", 4, workers=2, chunk_size=4)
+    a, b = read_dataset(tmp_path / "one")[1], read_dataset(tmp_path / "two")[1]
+    same(a, b)
+    assert a["valid"].all() and (a["t_stabilize"] > 0).all()
