@@ -35,11 +35,14 @@ PENALTY = 1.0e6
 #: Levenberg-Marquardt damping: start, floor and ceiling, N/m.
 LAMBDA0, LAMBDA_MIN, LAMBDA_MAX = 1.0e4, 1.0e-3, 1.0e13
 #: the pose solve stops when an accepted step moves no sample more than this (scaled norm), m.
-STEP_TOL = 1.0e-6
+STEP_TOL = 1.0e-5
 #: a sample within this gap of the terrain after articulation is a contact, m (the solve leaves
 #: its support samples at gap 0, flippers within flipper_tolerance of contact: 1 mm catches them
 #: without widening the support polygon with the wheel-arc samples next to the lowest point).
 CONTACT_GAP = 0.001
+#: samples farther than this (m) above the terrain are skipped by the pose solve until the pose has
+#: moved enough (bounded by the step and the terrain's max slope) to bring them into reach.
+CULL_DISTANCE = 0.04
 #: terrain vertices within this distance (m) of a face's footprint at the start pose are tested.
 VERTEX_MARGIN = 0.08
 #: extra terrain (m) beyond the robot's reach that must be known around the state.
@@ -145,10 +148,13 @@ def _vertex_gap(u, kind, c, hext):
 
 @numba.njit(cache=True, nogil=True)
 def _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot, coupling, stiff,
-            vc, vcp, nvc, vroot, vkind, vcen, vhalf, want, grad, H, R, dRr, dRp, cq, sq, pb):
+            vc, vcp, nvc, vroot, vkind, vcen, vhalf, pidx_set, n_set, gaps, want, grad, H, R, dRr, dRp, cq, sq,
+            pb):
     """E(theta) (module docstring); with ``want`` also its gradient and Gauss-Newton Hessian.
 
-    Returns (E, deepest penetration m, ok); ok is False when a sample is off the known terrain.
+    Only the samples ``pidx_set[:n_set]`` are evaluated (the others are known to be clear of the
+    terrain, see `solve_state`); their gaps go to ``gaps``. Returns (E, deepest penetration m, ok);
+    ok is False when a sample is off the known terrain.
     """
     n = theta.shape[0]
     nb = pivot.shape[0]
@@ -195,7 +201,8 @@ def _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, ma
     # one-sided penalty on the contact samples
     pen = 0.0
     J = np.empty(8)
-    for i in range(pv.shape[0]):
+    for t in range(n_set):
+        i = pidx_set[t]
         root = proot[i]
         _to_base(pv[i], root, pivot, cq, sq, pb)
         wx = x + R[0, 0] * pb[0] + R[0, 1] * pb[1] + R[0, 2] * pb[2]
@@ -205,6 +212,7 @@ def _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, ma
         if h != h:
             return E, pen, False
         gap = wz - h
+        gaps[i] = gap
         if gap < 0.0:
             E += 0.5 * PENALTY * gap * gap
             if -gap > pen:
@@ -315,11 +323,14 @@ def _solve_spd(A, b, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _footprint(heights, ox, oy, res, x, y, radius):
+def _footprint(heights, nan_sat, slope_blocks, block, ox, oy, res, x, y, radius):
     """Check the terrain around (x, y): (code, max slope) with code OK / OFF_MAP / UNKNOWN_CELLS.
 
-    Every cell centre within ``radius`` + one cell of (x, y) must be on the grid and known; the max
-    slope bounds |grad h| of the bilinear surface there (used to skip flipper steps safely).
+    Every cell centre within ``radius`` + one cell of (x, y) must be on the grid and known. The
+    count of unknown cells in the enclosing square comes from the summed-area table ``nan_sat``
+    (rows + 1, cols + 1); only when it is not zero are the cells scanned against the circle. The
+    max slope bounds |grad h| of the bilinear surface there (from ``slope_blocks``, the max edge
+    slope of each block x block tile), used to bound how far a pose change moves a gap.
     """
     rows, cols = heights.shape
     fx = (x - ox) / res
@@ -329,36 +340,36 @@ def _footprint(heights, ox, oy, res, x, y, radius):
     i_lo, i_hi = int(math.floor(fy - rc)), int(math.ceil(fy + rc))
     if j_lo < 0 or i_lo < 0 or j_hi > cols - 1 or i_hi > rows - 1:
         return OFF_MAP, 0.0
-    rc2 = (rc + 1.0) * (rc + 1.0)
-    dmax = 0.0
-    for i in range(i_lo, i_hi + 1):
-        dy2 = (i - fy) * (i - fy)
-        for j in range(j_lo, j_hi + 1):
-            if (j - fx) * (j - fx) + dy2 > rc2:
-                continue
-            h = heights[i, j]
-            if h != h:
-                return UNKNOWN_CELLS, 0.0
-            if j < j_hi:
-                d = abs(heights[i, j + 1] - h)
-                if d > dmax:
-                    dmax = d
-            if i < i_hi:
-                d = abs(heights[i + 1, j] - h)
-                if d > dmax:
-                    dmax = d
-    return OK, math.sqrt(2.0) * dmax / res
+    unknown = (nan_sat[i_hi + 1, j_hi + 1] - nan_sat[i_lo, j_hi + 1] - nan_sat[i_hi + 1, j_lo]
+               + nan_sat[i_lo, j_lo])
+    if unknown > 0:
+        rc2 = (rc + 1.0) * (rc + 1.0)
+        for i in range(i_lo, i_hi + 1):
+            dy2 = (i - fy) * (i - fy)
+            for j in range(j_lo, j_hi + 1):
+                if (j - fx) * (j - fx) + dy2 <= rc2 and heights[i, j] != heights[i, j]:
+                    return UNKNOWN_CELLS, 0.0
+    smax = 0.0
+    for bi in range(i_lo // block, i_hi // block + 1):
+        for bj in range(j_lo // block, j_hi // block + 1):
+            if slope_blocks[bi, bj] > smax:
+                smax = slope_blocks[bi, bj]
+    return OK, smax
 
 
 @numba.njit(cache=True, nogil=True)
 def _flipper_gap(k, alpha, fpts, f0, f1, fdir, A, c, heights, ox, oy, inv_res):
-    """Smallest vertical gap (m) of flipper k's samples at angle alpha (NaN when off the terrain).
+    """Gaps of flipper k's samples at angle alpha: (smallest gap m, smallest gap / hinge radius).
 
     world = c + A @ (M @ Ry(alpha) @ p) with A = R_world @ R_parent and c the pivot in the world.
+    A sample at hinge radius rho moves at most rho * dalpha when the flipper turns by dalpha, so
+    the second value bounds the turn before any sample can reach the terrain. NaN when off the
+    terrain.
     """
     ca, sa = math.cos(alpha), math.sin(alpha)
     d = fdir[k]
     gmin = math.inf
+    rmin = math.inf
     for i in range(f0, f1):
         px, py, pz = fpts[i, 0], fpts[i, 1], fpts[i, 2]
         ux = d * (ca * px + sa * pz)
@@ -369,11 +380,14 @@ def _flipper_gap(k, alpha, fpts, f0, f1, fdir, A, c, heights, ox, oy, inv_res):
         wz = c[2] + A[2, 0] * ux + A[2, 1] * uy + A[2, 2] * uz
         h = bilinear_height(heights, ox, oy, inv_res, wx, wy)
         if h != h:
-            return math.nan
+            return math.nan, math.nan
         g = wz - h
         if g < gmin:
             gmin = g
-    return gmin
+        rho = math.sqrt(px * px + pz * pz)
+        if rho > 1e-9 and g / rho < rmin:
+            rmin = g / rho
+    return gmin, rmin
 
 
 @numba.njit(cache=True, nogil=True)
@@ -444,10 +458,10 @@ def _hull_xy(P, n, idx):
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_state(x, y, yaw, heights, ox, oy, res, reach,
+def solve_state(x, y, yaw, heights, nan_sat, slope_blocks, block, ox, oy, res, reach,
                 pv, proot, n_base, mv, mroot, mass, pivot, coupling, s_lo, s_hi, stiff,
                 fpts, fstart_idx, fparent, foffset, fdir, fstart, finc, fhi, frho, fcom,
-                uv, uroot, scale, vroot, vkind, vcen, vhalf, weights, flip_tol, max_iter, hull_only,
+                uv, uroot, scale, vroot, vkind, vcen, vhalf, rho, rho_b, weights, flip_tol, max_iter, hull_only,
                 out_f, out_bogie, out_flip, out_flag, contacts):
     """Solve one state; write its results into the given row views. Returns (code, iters, converged, n_contacts).
 
@@ -469,7 +483,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
         return NON_FINITE, 0, False, 0
     inv_res = 1.0 / res
-    code, slope = _footprint(heights, ox, oy, res, x, y, reach + FOOTPRINT_MARGIN)
+    code, slope = _footprint(heights, nan_sat, slope_blocks, block, ox, oy, res, x, y, reach + FOOTPRINT_MARGIN)
     if code != OK:
         return code, 0, False, 0
 
@@ -562,12 +576,23 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
                     vcp[nvc] = pidx
                     nvc += 1
 
-    # --- Levenberg-Marquardt on E
+    # --- Levenberg-Marquardt on E; samples farther than CULL_DISTANCE from the terrain at the last
+    # full evaluation are skipped while the pose has provably not moved them that far
+    n_pts = pv.shape[0]
+    all_idx = np.arange(n_pts)
+    near = np.empty(n_pts, np.int64)
+    gaps = np.empty(n_pts)
+    ref = theta.copy()
     E, pen, ok = _energy(theta, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot,
-                         coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, True, grad, H, R, dRr, dRp,
-                         cq, sq, pb)
+                         coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, all_idx, n_pts, gaps, True, grad, H,
+                         R, dRr, dRp, cq, sq, pb)
     if not ok:
         return LEFT_MAP, 0, False, 0
+    n_near = 0
+    for i in range(n_pts):
+        if gaps[i] < CULL_DISTANCE:
+            near[n_near] = i
+            n_near += 1
     lam = LAMBDA0
     s2 = scale * scale
     converged = False
@@ -589,11 +614,29 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
         moved2 = (trial[0] - theta[0]) ** 2
         for a in range(1, n):
             moved2 += s2 * (trial[a] - theta[a]) ** 2
-        Et, pent, ok = _energy(trial, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot,
-                               coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, True, gtr, Htr, R, dRr, dRp,
-                               cq, sq, pb)
+        # bound on how far any sample's gap can have changed since the last full evaluation
+        bound = abs(trial[0] - ref[0]) + rho * (1.0 + slope) * (abs(trial[1] - ref[1]) + abs(trial[2] - ref[2]))
+        for k in range(ns):
+            bound += rho_b * (1.0 + slope) * abs(trial[3 + k] - ref[3 + k])
+        full = bound >= CULL_DISTANCE
+        if full:
+            Et, pent, ok = _energy(trial, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot,
+                                   coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, all_idx, n_pts, gaps,
+                                   True, gtr, Htr, R, dRr, dRp, cq, sq, pb)
+        else:
+            Et, pent, ok = _energy(trial, x, y, yaw, heights, ox, oy, inv_res, pv, proot, mv, mroot, mass, pivot,
+                                   coupling, stiff, vc, vcp, nvc, vroot, vkind, vcen, vhalf, near, n_near, gaps,
+                                   True, gtr, Htr, R, dRr, dRp, cq, sq, pb)
         if not ok:
             return LEFT_MAP, iters, False, 0
+        if full and Et <= E:
+            n_near = 0
+            for i in range(n_pts):
+                if gaps[i] < CULL_DISTANCE:
+                    near[n_near] = i
+                    n_near += 1
+            for a in range(n):
+                ref[a] = trial[a]
         if Et <= E:
             for a in range(n):
                 theta[a] = trial[a]
@@ -601,7 +644,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
                 for c in range(n):
                     H[a, c] = Htr[a, c]
             E, pen = Et, pent
-            lam = max(lam * 0.3, LAMBDA_MIN)
+            lam = max(lam * 0.1, LAMBDA_MIN)
             if moved2 < STEP_TOL * STEP_TOL:
                 converged = True
                 break
@@ -656,7 +699,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
         free_below = math.nan
         flag = 0
         while True:
-            g = _flipper_gap(k, alpha, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res)
+            g, g_rho = _flipper_gap(k, alpha, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res)
             if g != g:
                 return LEFT_MAP, iters, converged, 0
             if g < 0.0:
@@ -664,7 +707,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
                 break
             if alpha + finc[k] <= fhi[k]:
                 # every step closer than the safe angle is proven free: jump over them
-                safe = g / (frho[k] * (1.0 + slope))
+                safe = g_rho / (1.0 + slope)
                 m = int(math.floor(safe / finc[k] * (1.0 - 1e-9)))
                 m_max = int(math.floor((fhi[k] - alpha) / finc[k] + 1e-9))
                 m = max(1, min(m, m_max))
@@ -680,7 +723,7 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
             lo, hi = free_below, alpha
             while hi - lo > flip_tol:
                 mid = 0.5 * (lo + hi)
-                g = _flipper_gap(k, mid, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res)
+                g, _ = _flipper_gap(k, mid, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res)
                 if g < 0.0:
                     hi = mid
                 else:
@@ -784,20 +827,52 @@ def solve_state(x, y, yaw, heights, ox, oy, res, reach,
     return OK, iters, converged, n_out
 
 
+SLOPE_BLOCK = 8
+
+
+def terrain_tables(heights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-terrain tables of `_footprint`.
+
+    Returns the summed-area table of unknown cells, (rows + 1, cols + 1) int64, and for each tile
+    of SLOPE_BLOCK x SLOPE_BLOCK cells sqrt(2) times the largest height difference (m) between
+    neighbouring cells touching it; divided by the resolution (the caller does) it bounds the
+    bilinear surface's slope |grad h| over the tile.
+    """
+    unknown = np.isnan(heights)
+    sat = np.zeros((heights.shape[0] + 1, heights.shape[1] + 1), np.int64)
+    sat[1:, 1:] = np.cumsum(np.cumsum(unknown, axis=0), axis=1)
+    h = np.where(unknown, 0.0, heights)
+    d = np.zeros_like(h)
+    dx = np.abs(np.diff(h, axis=1))
+    dy = np.abs(np.diff(h, axis=0))
+    d[:, :-1] = np.maximum(d[:, :-1], dx)
+    d[:, 1:] = np.maximum(d[:, 1:], dx)
+    d[:-1, :] = np.maximum(d[:-1, :], dy)
+    d[1:, :] = np.maximum(d[1:, :], dy)
+    b = SLOPE_BLOCK
+    rows, cols = h.shape
+    nb_r, nb_c = -(-rows // b), -(-cols // b)
+    pad = np.zeros((nb_r * b, nb_c * b))
+    pad[:rows, :cols] = d
+    blocks = pad.reshape(nb_r, b, nb_c, b).max(axis=(1, 3)) * np.sqrt(2.0)
+    return sat, np.ascontiguousarray(blocks)
+
+
 @numba.njit(cache=True, nogil=True, parallel=True)
-def solve_batch(states, heights, ox, oy, res, reach,
+def solve_batch(states, heights, nan_sat, slope_blocks, block, ox, oy, res, reach,
                 pv, proot, n_base, mv, mroot, mass, pivot, coupling, s_lo, s_hi, stiff,
                 fpts, fstart_idx, fparent, foffset, fdir, fstart, finc, fhi, frho, fcom,
-                uv, uroot, scale, vroot, vkind, vcen, vhalf, weights, flip_tol, max_iter, hull_only,
+                uv, uroot, scale, vroot, vkind, vcen, vhalf, rho, rho_b, weights, flip_tol, max_iter, hull_only,
                 out_f, out_bogie, out_flip, out_flag, contacts, n_contacts, codes, iters, conv):
     """`solve_state` over the rows of ``states`` (N, 3) in parallel; each row writes only its own outputs."""
     n = states.shape[0]
     for i in prange(n):
-        c, it, cv, nc = solve_state(states[i, 0], states[i, 1], states[i, 2], heights, ox, oy, res, reach,
+        c, it, cv, nc = solve_state(states[i, 0], states[i, 1], states[i, 2], heights, nan_sat, slope_blocks, block, ox, oy,
+                                    res, reach,
                                     pv, proot, n_base, mv, mroot, mass, pivot, coupling, s_lo, s_hi, stiff,
                                     fpts, fstart_idx, fparent, foffset, fdir, fstart, finc, fhi, frho, fcom,
-                                    uv, uroot, scale, vroot, vkind, vcen, vhalf, weights, flip_tol, max_iter,
-                                    hull_only, out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i])
+                                    uv, uroot, scale, vroot, vkind, vcen, vhalf, rho, rho_b, weights, flip_tol,
+                                    max_iter, hull_only, out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i])
         codes[i] = c
         iters[i] = it
         conv[i] = cv

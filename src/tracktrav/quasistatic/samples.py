@@ -259,6 +259,8 @@ class SolverArrays:
         or a bogie), kind (0 = chassis box from below, 1 = track stadium: belt box + axle cylinders),
         centre (3,) in the root frame and half extents (3,) (a track: half axle distance, half width,
         wheel radius), metres.
+    rho : largest distance of a sample from the base origin (any bogie angle), m; rho_b : largest
+        distance of a bogie-borne sample from its pivot, m (bound how far a turn moves a sample).
     """
 
     arrays: RobotArrays
@@ -278,6 +280,8 @@ class SolverArrays:
     vkind: np.ndarray
     vcen: np.ndarray
     vhalf: np.ndarray
+    rho: float
+    rho_b: float
 
     def kernel_args(self) -> tuple:
         """The robot arguments of `kernel.solve_state` / `kernel.solve_batch`, in order."""
@@ -286,7 +290,7 @@ class SolverArrays:
                 a.coupling, a.s_lo, a.s_hi, a.bogie_stiffness, self.fpts, self.fstart_idx, self.fparent,
                 a.flip_offset.reshape(-1, 3), a.flip_dir, a.flip_start, a.flip_inc, a.flip_hi, self.frho,
                 self.fcom.reshape(-1, 3), self.uv, self.uroot, a.scale, self.vroot, self.vkind, self.vcen,
-                self.vhalf)
+                self.vhalf, self.rho, self.rho_b)
 
 
 def _flipper_to_root(a: RobotArrays, k: int, p: np.ndarray, alpha: float) -> np.ndarray:
@@ -328,8 +332,16 @@ def solver_arrays(robot: RobotModel, fineness: str = "fine", clearance_spacing: 
         vkind.append(1)
         vcen.append(np.asarray(t.center) - body_origin(robot, name))
         vhalf.append(np.array([t.length / 2, t.width / 2, t.wheel_radius]))
+    pv_all = np.vstack(pv)
+    proot_all = np.concatenate(proot)
+    on_bogie = proot_all >= 0
+    pivots = a.bogie_pivot.reshape(-1, 3)
+    rho_b = float(np.linalg.norm(pv_all[on_bogie], axis=1).max()) if on_bogie.any() else 0.0
+    rho = float(np.linalg.norm(np.where(on_bogie[:, None], 0.0, pv_all), axis=1).max())
+    if on_bogie.any():
+        rho = max(rho, float(np.linalg.norm(pivots, axis=1).max()) + rho_b)
     out = SolverArrays(
-        arrays=a, pv=np.ascontiguousarray(np.vstack(pv)), proot=np.concatenate(proot), n_base=int(base.sum()),
+        arrays=a, rho=rho, rho_b=rho_b, pv=np.ascontiguousarray(np.vstack(pv)), proot=np.concatenate(proot), n_base=int(base.sum()),
         mv=np.ascontiguousarray(mv), mroot=root_of_body.copy(),
         fpts=np.ascontiguousarray(np.vstack(fpts)) if nf else np.zeros((0, 3)),
         fstart_idx=np.asarray(fidx, np.int64), fparent=(a.flip_parent - 1).astype(np.int64),

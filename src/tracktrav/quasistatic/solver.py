@@ -28,6 +28,23 @@ MAX_ITER = 200
 BATCH_MAX_CONTACTS = 64
 
 
+_TABLES: dict = {}
+
+
+def _terrain_tables(terrain: Terrain):
+    """`kernel.terrain_tables` of a terrain, cached while the same heights array is in use."""
+    key = id(terrain.heights)
+    hit = _TABLES.get(key)
+    if hit is not None and hit[0] is terrain.heights:
+        return hit[1]
+    sat, blocks = K.terrain_tables(terrain.heights)
+    tables = (sat, blocks / terrain.resolution)
+    if len(_TABLES) > 8:
+        _TABLES.clear()
+    _TABLES[key] = (terrain.heights, tables)
+    return tables
+
+
 def _check_inputs(terrain, robot, options):
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a tracktrav Terrain, got {type(terrain).__name__}")
@@ -58,8 +75,9 @@ def _run(terrain, robot, states, options, sampling, hull_only, kmax):
         out_flip=np.full((n, nf), np.nan), out_flag=np.zeros((n, nf), np.int8),
         contacts=np.zeros((n, kmax, 3)), n_contacts=np.zeros(n, np.int64), codes=np.zeros(n, np.int64),
         iters=np.zeros(n, np.int64), conv=np.zeros(n, np.bool_))
-    K.solve_batch(np.ascontiguousarray(states, dtype=np.float64), terrain.heights, float(terrain.origin[0]),
-                  float(terrain.origin[1]), float(terrain.resolution), float(robot.reach),
+    sat, blocks = _terrain_tables(terrain)
+    K.solve_batch(np.ascontiguousarray(states, dtype=np.float64), terrain.heights, sat, blocks, K.SLOPE_BLOCK,
+                  float(terrain.origin[0]), float(terrain.origin[1]), float(terrain.resolution), float(robot.reach),
                   *arrays.kernel_args(), weights, flip_tol, MAX_ITER, hull_only, *out.values())
     return out, arrays
 
