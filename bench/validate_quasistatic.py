@@ -54,7 +54,7 @@ def suite(robot, quick: bool):
     for rough in (0.0, 0.05, 0.10, 0.15, 0.20):
         for corr in (0.1, 0.2, 0.4):
             t = gen.rough(4.0, 0.05, roughness=rough, correlation_length=corr, rng=rng)
-            yield "rough", f"rough {rough:.2f} m corr {corr} m", t, _states_in(t, robot, 16 // k, rng)
+            yield "rough", f"rough {rough:.2f} m corr {corr} m", t, _states_in(t, robot, 18 // k, rng)
     for height in (0.05, 0.10, 0.15, 0.20, -0.15):
         t = gen.step(4.0, 0.05, height=height, position=0.0)
         xs = np.linspace(-0.7, 0.7, 12 // k)
@@ -72,7 +72,7 @@ def suite(robot, quick: bool):
         if not path.exists():
             continue
         t = import_terrain(path, 0.05, tile=(3, 3)).terrain
-        yield "nist", f"nist {name}", t, _states_in(t, robot, 16 // k, rng, margin=0.1)
+        yield "nist", f"nist {name}", t, _states_in(t, robot, 20 // k, rng, margin=0.1)
 
 
 def _pct(values, q):
@@ -151,12 +151,26 @@ def main():
     angles = [r["abs_droll_deg"] for r in valid] + [r["abs_dpitch_deg"] for r in valid]
     met = {"median_angle_deg": _pct(angles, 50), "p95_angle_deg": _pct(angles, 95),
            "p95_dz_m": overall["abs_dz_m"]["p95"]}
+
+    def measured(subset):
+        ang = [r["abs_droll_deg"] for r in subset] + [r["abs_dpitch_deg"] for r in subset]
+        return {"n": len(subset), "median_angle_deg": _pct(ang, 50), "p95_angle_deg": _pct(ang, 95),
+                "p95_dz_m": _pct([r["abs_dz_m"] for r in subset], 95)}
+
+    subsets = {
+        "all": measured(valid),
+        "physics converged": measured([r for r in valid if r["phys_converged"]]),
+        "physics converged, drift < 2 cm": measured([r for r in valid if r["phys_converged"] and r["drift_xy_m"] < 0.02]),
+        "synthetic only (no NIST tiles)": measured([r for r in valid if r["family"] != "nist"]),
+        "roughness <= 0.10 m and no NIST": measured([r for r in valid if r["family"] != "nist" and not (
+            r["family"] == "rough" and float(r["terrain"].split()[1]) > 0.10)]),
+    }
     summary = {
         "robot": args.robot, "states": len(rows), "valid": len(valid), "counts": counts,
         "machine": {"processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count()},
         "targets": TARGETS, "measured": met,
         "targets_met": {k: bool(met[k] <= TARGETS[k]) for k in TARGETS},
-        "overall": overall, "families": families,
+        "overall": overall, "families": families, "subsets": subsets,
         "physics_states_per_s": n_phys / t_phys, "quasistatic_states_per_s_incl_compile": n_phys / t_qs,
     }
     out = Path(args.out)
@@ -203,6 +217,10 @@ def write_markdown(path, s, valid):
         row(f"all ({s['valid']})", s["overall"], keys),
     ]
     lines += [row(f"{f} ({s['counts'][f]})", st, keys) for f, st in s["families"].items()]
+    lines += ["", "## Targets on subsets", "", "| subset | n | median angle deg | p95 angle deg | p95 abs(dz) cm |",
+              "|---|---|---|---|---|"]
+    lines += [f"| {name} | {m['n']} | {m['median_angle_deg']:.3f} | {m['p95_angle_deg']:.2f} | {100 * m['p95_dz_m']:.2f} |"
+              for name, m in s["subsets"].items()]
     dk = ["abs_droll_deg_at_drifted", "abs_dpitch_deg_at_drifted", "abs_dz_m_at_drifted", "drift_xy_m", "drift_yaw_deg"]
     lines += ["", "## Drift: quasi-static re-run at the pose physics drifted to", "",
               "| family | roll deg | pitch deg | z m | physics drift xy m | drift yaw deg |", "|---|---|---|---|---|---|",

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from ..costs.clearance import directed_hausdorff_grid
+from ..costs.surface_distance import directed_hausdorff_surface
 from ..costs.orientation import orientation_cost_kernel
 from .bilinear import bilinear, bilinear_height
 from ..costs.stability import angle_stability_kernel
@@ -816,7 +816,7 @@ def solve_state(x, y, yaw, heights, nan_sat, slope_blocks, block, ox, oy, res, r
     out_f[Z] = theta[0]
     out_f[ROLL] = theta[1]
     out_f[PITCH] = theta[2]
-    out_f[G_COST] = directed_hausdorff_grid(under, heights, ox, oy, res, math.inf)
+    out_f[G_COST] = directed_hausdorff_surface(under, heights, ox, oy, res, math.inf)
     out_f[O_COST] = orientation_cost_kernel(theta[1], theta[2], 0.0, weights[0], weights[1], weights[2])
     ang = np.empty(max(nh, 1))
     ind = np.empty(max(nh, 1), np.int64)
