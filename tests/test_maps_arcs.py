@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import _maps_fake
+import _maps_fake
 from tracktrav import InputError, Robot, Terrain
 from tracktrav.maps import arc_curvatures, arc_lengths, arc_states, candidate_arcs
 from tracktrav.terrain import generators

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import _maps_fake
+import _maps_fake
 from tracktrav.cli import app, main
 from tracktrav.maps import CostMap
 from tracktrav.terrain import Terrain, generators

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import _maps_fake
+import _maps_fake
 from tracktrav import InputError, MissingExtraError, Robot, Terrain
 from tracktrav.maps import Checkpoint, CostMap, CostScales, aggregate, combined_cost, cost_map, map_grid, yaw_headings
 from tracktrav.options import AssessOptions
