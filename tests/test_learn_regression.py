@@ -11,7 +11,7 @@ from tracktrav.learn import OutOfRangeWarning, learn, load_model, predict
 from tracktrav.learn.patches import FeatureRanges
 from tracktrav.learn.predict import predict_features
 from tracktrav.learn.regression import (FEATURES, INPUTS, MobilityModel, complexity, design, fit_model,
-                                        model_inputs, monomial_powers, n_terms, split_indices)
+                                        model_inputs, monomial_powers, n_terms, plane_features, split_indices)
 from tracktrav.learn.synthetic import synthetic_costs
 from tracktrav.learn.window import WindowMeasurer
 from tracktrav.terrain import generators
@@ -31,7 +31,7 @@ def trained(talos, tmp_path_factory):
 
 def test_monomials_are_graded_so_lower_degrees_are_a_prefix():
     p = monomial_powers(10, 3)
-    assert len(p) == n_terms(10, 3) == 286
+    assert len(p) == n_terms(10, 3) == 286 and n_terms(17, 2) == 171
     assert (p.sum(axis=1)[:-1] <= p.sum(axis=1)[1:]).all()
     assert len(np.unique(p, axis=0)) == len(p)
     x = np.random.default_rng(0).normal(size=(5, 10))
@@ -42,8 +42,11 @@ def test_monomials_are_graded_so_lower_degrees_are_a_prefix():
 def feature_columns(rng, n):
     slope, rough, heading = rng.uniform(0, 0.4, n), rng.uniform(0, 0.2, n), rng.uniform(-np.pi, np.pi, n)
     inner = (slope + rng.normal(0, 0.05, n)).clip(0), (rough * rng.uniform(0.5, 1.0, n)), heading + rng.normal(0, .2, n)
-    return {"slope": slope, "roughness": rough, "heading": heading, "slope_inner": inner[0],
-            "roughness_inner": inner[1], "heading_inner": inner[2], "valid": np.ones(n, bool)}
+    cols = plane_features(slope, rough, heading)
+    cols.update(slope_inner=inner[0], roughness_inner=inner[1], heading_inner=inner[2],
+                env_twist=rng.normal(0, 0.05, n), env_bulge=rng.normal(0, 0.02, n), valid=np.ones(n, bool))
+    cols["env_pitch"] = cols["env_pitch"] + rng.normal(0, 0.05, n)
+    return cols
 
 
 def test_fit_recovers_an_exact_polynomial_and_its_trend(talos):
@@ -51,17 +54,19 @@ def test_fit_recovers_an_exact_polynomial_and_its_trend(talos):
     n = 500
     cols = feature_columns(rng, n)
     x = model_inputs(*(cols[k] for k in FEATURES), (0.4, 0.2))
-    target = 0.3 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 8] + 0.2 * x[:, 4] + 0.1 * x[:, 5]
+    target = 0.3 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 8] + 0.2 * x[:, 4] + 0.1 * x[:, 5] + x[:, 10] * x[:, 16]
     cplx = complexity(cols["slope"], cols["roughness"], (0.4, 0.2))
     cols.update(G=target, O=0.1 + 0.5 * cplx - 0.1 * cplx**3, A=target.copy())
     cols["A"][:5] = np.nan  # missing values of one target are left out of its fit only
     m = fit_model(cols, robot_name="talos", robot_hash="h", method="physics",
-                  ranges=FeatureRanges(slope=(0, 0.4), roughness=(0, 0.2)), window_half_size=0.68, seed=0)
+                  ranges=FeatureRanges(slope=(0, 0.4), roughness=(0, 0.2)), window_half_size=0.68,
+                  envelope=(0.4, 0.25, 0.1), seed=0)
     assert m.metrics["G"]["r2"] == pytest.approx(1.0, abs=1e-9)
     assert m.metrics["G"]["mae"] < 1e-5
     assert m.metrics["O"]["trend_r2"] == pytest.approx(1.0, abs=1e-9)
     assert m.metrics["A"]["n_train"] + m.metrics["A"]["n_test"] == n - 5
     assert "tipped" not in m.targets and m.inner_half_size == pytest.approx(0.35 * 0.68)
+    assert m.envelope == (0.4, 0.25, 0.1)
     mean, sigma = m.evaluate(*(cols[k][:10] for k in FEATURES))
     np.testing.assert_allclose(mean[:, 0], target[:10], atol=1e-5)  # the tiny ridge biases ~1e-6
     assert (sigma >= 0).all()
@@ -76,11 +81,11 @@ def test_tipped_samples_are_left_out_of_the_costs_and_modelled_as_a_rate():
                 pitch=np.zeros(n), dx=np.zeros(n), dy=np.zeros(n))
     cols["dx"][:3] = 2.0  # slid off the patch
     m = fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(slope=(0, 0.4)),
-                  window_half_size=0.68)
+                  window_half_size=0.68, envelope=(0.4, 0.25, 0.1))
     assert m.info["n_tipped"] == int(tipped.sum()) + int((~tipped[:3]).sum())
     assert m.metrics["G"]["r2"] > 0.999  # the 50 m outliers are not in the fit
-    assert "tipped" in m.targets and m.metrics["tipped"]["r2"] > 0.5
-    mean, _ = m.evaluate(*(np.array([v]) for v in (0.39, 0.1, 0.0, 0.39, 0.1, 0.0)))
+    assert "tipped" in m.targets and m.metrics["tipped"]["r2"] > 0.3  # a quadratic fit of a step
+    mean, _, _ = predict_features(m, 0.39, 0.1, 0.0)
     assert 0.5 < mean[0, m.targets.index("tipped")] <= 1.0
 
 
@@ -97,11 +102,11 @@ def test_fit_needs_enough_valid_samples_and_the_feature_columns():
     cols["G"] = np.zeros(10)
     with pytest.raises(InputError, match="need at least 20 valid samples to fit a mobility model, got 10"):
         fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(),
-                  window_half_size=0.5)
+                  window_half_size=0.5, envelope=(0.4, 0.25, 0.1))
     del cols["slope_inner"], cols["heading_inner"]
     with pytest.raises(InputError, match="dataset lacks the feature column.s. slope_inner, heading_inner"):
         fit_model(cols, robot_name="r", robot_hash="h", method="physics", ranges=FeatureRanges(),
-                  window_half_size=0.5)
+                  window_half_size=0.5, envelope=(0.4, 0.25, 0.1))
 
 
 def test_learn_writes_model_summary_and_timings(trained):
@@ -145,7 +150,8 @@ def test_saved_model_predicts_exactly_like_the_fitted_one(trained):
     result, out = trained
     model = load_model(out / "model.json")
     rng = np.random.default_rng(2)
-    f = [rng.uniform(0, 0.4, 50), rng.uniform(0, 0.2, 50), rng.uniform(-3, 3, 50)] * 2
+    f = [rng.uniform(0, 0.4, 50), rng.uniform(0, 0.2, 50), rng.uniform(-3, 3, 50)] * 2 + [
+        rng.normal(0, 0.2, 50) for _ in range(4)]
     a = result.model.evaluate(*f)
     b = model.evaluate(*f)
     np.testing.assert_array_equal(a[0], b[0])
@@ -211,14 +217,34 @@ def test_model_of_another_robot_or_version_is_refused(trained, tmp_path):
 
 
 def test_model_inputs_are_the_plane_gradient_in_the_robot_frame():
-    x = model_inputs([0.2, 0.2], [0.1, 0.1], [0.5, -0.5], [0.1, 0.1], [0.05, 0.05], [0.0, 0.0], (0.4, 0.2))
-    assert x.shape == (2, len(INPUTS)) == (2, 10)
+    x = model_inputs([0.2, 0.2], [0.1, 0.1], [0.5, -0.5], [0.1, 0.1], [0.05, 0.05], [0.0, 0.0],
+                     [0.1, 0.1], [-0.2, 0.2], [0.0, 0.0], [0.02, 0.02], (0.4, 0.2))
+    assert x.shape == (2, len(INPUTS)) == (2, 17)
     t = math.tan(0.2) / math.tan(0.4)
     np.testing.assert_allclose(x[0, :5], [t * math.cos(0.5), t * math.sin(0.5), t * math.cos(0.5),
                                           t * math.sin(0.5), 0.5])
     np.testing.assert_allclose(x[1, [0, 2, 3, 4]], x[0, [0, 2, 3, 4]])
     assert x[1, 1] == -x[0, 1]
     np.testing.assert_allclose(x[:, 9], 0.25)
+    np.testing.assert_allclose(x[:, [11, 14]], [[-0.2 / math.tan(0.4), 0.2 / math.tan(0.4)],
+                                                [0.2 / math.tan(0.4), 0.2 / math.tan(0.4)]])
+    np.testing.assert_allclose(x[:, 16], 0.1)
+
+
+def test_plane_features_match_the_measured_envelope_of_a_plane():
+    slope, aspect = math.radians(12), 0.4
+    terrain = generators.plane(4.0, 0.05, slope=slope, aspect=aspect)
+    yaw = np.array([0.0, 1.0, 2.5, -2.0])
+    env = WindowMeasurer(terrain, 0.68).envelope(np.zeros(4), np.zeros(4), yaw, 0.4, 0.25, 0.1)
+    ref = plane_features(slope, 0.0, yaw - aspect)
+    np.testing.assert_allclose(env.pitch, ref["env_pitch"], atol=1e-12)
+    np.testing.assert_allclose(env.roll, ref["env_roll"], atol=1e-12)
+    np.testing.assert_allclose(env.twist, 0.0, atol=1e-12)
+    np.testing.assert_allclose(env.bulge, 0.0, atol=1e-12)
+    off = WindowMeasurer(terrain, 0.68).envelope([1.9], [0.0], [0.0], 0.4, 0.25, 0.1)
+    assert not off.valid[0] and np.isnan(off.pitch[0])
+    with pytest.raises(InputError, match="unknown feature.s. slope_outer; known: slope, roughness"):
+        predict_features(None, 0.1, 0.1, 0.0, slope_outer=0.1)
 
 
 def test_mobility_model_json_round_trip_keeps_everything(trained):

@@ -15,8 +15,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..terrain.dem import Terrain
-from .regression import SPREAD_Z, MobilityModel
-from .window import WindowFeatures, WindowMeasurer
+from .regression import FEATURES, SPREAD_Z, MobilityModel, plane_features
+from .window import EnvelopeFeatures, WindowFeatures, WindowMeasurer
 
 
 class OutOfRangeWarning(UserWarning):
@@ -32,6 +32,7 @@ class Prediction:
     targets : names (G, O, A, flipper_<name>...).
     mean, spread : ndarray (N, T): predicted value and its std (flipper angles in radians).
     features, inner : WindowFeatures (N,) of the reach window and of the inner window under each state.
+    envelope : EnvelopeFeatures (N,) of the upper envelope under the tracks.
     in_range : ndarray (N,), bool: the features lie inside the model's training ranges.
     valid : ndarray (N,), bool: the window could be measured (NaN predictions elsewhere).
     """
@@ -41,6 +42,7 @@ class Prediction:
     spread: np.ndarray
     features: WindowFeatures
     inner: WindowFeatures
+    envelope: EnvelopeFeatures
     in_range: np.ndarray
     valid: np.ndarray
 
@@ -60,10 +62,10 @@ class Prediction:
 
     def to_dicts(self) -> list[dict]:
         """One JSON-ready dict per state: ``valid``, ``in_range``, ``features`` (reach window),
-        ``features_inner`` (inner window) and ``predictions`` {target: mean, spread, low, high};
+        ``features_inner`` (inner window), ``envelope`` and ``predictions`` {target: mean, spread, low, high};
         angles (flipper targets, features) in degrees with ``_deg`` keys."""
         out = []
-        f, g = self.features, self.inner
+        f, g, e = self.features, self.inner, self.envelope
         for i in range(len(self.valid)):
             preds = {}
             for k, name in enumerate(self.targets):
@@ -81,6 +83,8 @@ class Prediction:
                                            "aspect_deg": _num(math.degrees(g.aspect[i])),
                                            "roughness": _num(g.roughness[i]),
                                            "heading_deg": _num(math.degrees(g.heading[i]))},
+                        "envelope": {"pitch": _num(e.pitch[i]), "roll": _num(e.roll[i]),
+                                     "twist": _num(e.twist[i]), "bulge": _num(e.bulge[i])},
                         "predictions": preds})
         return out
 
@@ -90,23 +94,23 @@ def _num(v) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def predict_features(model: MobilityModel, slope, roughness, heading, slope_inner=None, roughness_inner=None,
-                     heading_inner=None, *, warn: bool = True):
-    """Mean and spread (N, T) at given window features (radians, metres, radians); warns when out of range.
+def predict_features(model: MobilityModel, slope, roughness, heading, *, warn: bool = True, **more):
+    """Mean and spread (N, T) at given features; warns when out of range. Returns (mean, spread, in_range).
 
-    The inner window's features default to the outer ones (a uniform plane-plus-noise patch).
-    Returns (mean, spread, in_range).
+    ``slope`` (radians), ``roughness`` (metres) and ``heading`` (radians) describe the reach window;
+    the other `FEATURES` (``slope_inner``, ..., ``env_bulge``) may be given as keywords and default
+    to those of a uniform plane-plus-noise patch (`plane_features`).
     """
-    slope_inner = slope if slope_inner is None else slope_inner
-    roughness_inner = roughness if roughness_inner is None else roughness_inner
-    heading_inner = heading if heading_inner is None else heading_inner
-    slope, roughness, heading, slope_inner, roughness_inner, heading_inner = np.broadcast_arrays(
-        *(np.asarray(v, dtype=float).reshape(-1)
-          for v in (slope, roughness, heading, slope_inner, roughness_inner, heading_inner)))
-    mean, spread = model.evaluate(slope, roughness, heading, slope_inner, roughness_inner, heading_inner)
-    in_range = _in_range(model, slope, roughness)
+    unknown = sorted(set(more) - set(FEATURES))
+    if unknown:
+        raise InputError(f"unknown feature(s) {', '.join(unknown)}; known: {', '.join(FEATURES)}")
+    feats = plane_features(slope, roughness, heading)
+    feats.update(more)
+    values = np.broadcast_arrays(*(np.asarray(feats[k], dtype=float).reshape(-1) for k in FEATURES))
+    mean, spread = model.evaluate(*values)
+    in_range = _in_range(model, values[0], values[1])
     if warn:
-        _warn(model, in_range, np.isfinite(slope) & np.isfinite(roughness))
+        _warn(model, in_range, np.isfinite(values[0]) & np.isfinite(values[1]))
     return mean, spread, in_range
 
 
@@ -152,7 +156,10 @@ def predict(model: MobilityModel, terrain: Terrain, x, y, yaw, *, measurer: Wind
         raise InputError("measurer was built for another terrain: build it with WindowMeasurer(terrain, ...)")
     feats = measurer.measure(x, y, yaw, model.window_half_size)
     inner = measurer.measure(x, y, yaw, model.inner_half_size)
-    mean, spread, in_range = predict_features(model, feats.slope, feats.roughness, feats.heading, inner.slope,
-                                              inner.roughness, inner.heading, warn=warn)
-    valid = feats.valid & inner.valid
-    return Prediction(tuple(model.targets), mean, spread, feats, inner, in_range & valid, valid)
+    env = measurer.envelope(x, y, yaw, *model.envelope)
+    mean, spread, in_range = predict_features(
+        model, feats.slope, feats.roughness, feats.heading, warn=warn, slope_inner=inner.slope,
+        roughness_inner=inner.roughness, heading_inner=inner.heading, env_pitch=env.pitch, env_roll=env.roll,
+        env_twist=env.twist, env_bulge=env.bulge)
+    valid = feats.valid & inner.valid & env.valid
+    return Prediction(tuple(model.targets), mean, spread, feats, inner, env, in_range & valid, valid)

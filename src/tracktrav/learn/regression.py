@@ -10,9 +10,10 @@ robot stayed upright on its patch; plus ``tipped``, the rate of the others, when
   window (the paper's patch) and an inner one about the tracks (`window.INNER_FRACTION` of the
   reach): for each, the best-fit plane's gradient in the robot's frame (tan(slope) cos h,
   tan(slope) sin h, h the heading relative to the slope direction, and their absolute values,
-  normalised by tan(slope_max)) and the roughness / roughness_max: ten inputs. It is fitted by
-  ridge least squares; its total degree (1 to 3) is chosen per target on a validation split of the
-  training rows. The spread is a second, quadratic polynomial fitted to the absolute residuals:
+  normalised by tan(slope_max)) and the roughness / roughness_max; plus the upper envelope under
+  the tracks (`window.WindowMeasurer.envelope`: its pitch, roll and twist gradients, their absolute
+  values, and its bulge): seventeen inputs. It is fitted by ridge least squares; its total degree
+  (1 or 2) is chosen per target on a validation split of the training rows. The spread is a second, quadratic polynomial fitted to the absolute residuals:
   sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals); the band is mean +/- 1.2816
   sigma (10 % and 90 % quantiles under that assumption; its held-out coverage is reported).
 
@@ -40,10 +41,13 @@ MODEL_FORMAT = "tracktrav-mobility-model"
 MODEL_VERSION = 1
 BASE_TARGETS = ("G", "O", "A")
 INPUTS = ("gx", "gy", "abs_gx", "abs_gy", "roughness_n",
-          "gx_inner", "gy_inner", "abs_gx_inner", "abs_gy_inner", "roughness_inner_n")
+          "gx_inner", "gy_inner", "abs_gx_inner", "abs_gy_inner", "roughness_inner_n",
+          "env_pitch_n", "env_roll_n", "env_twist_n", "abs_env_pitch_n", "abs_env_roll_n", "abs_env_twist_n",
+          "env_bulge_n")
 #: Dataset columns the model reads, in the order `model_inputs` takes them.
-FEATURES = ("slope", "roughness", "heading", "slope_inner", "roughness_inner", "heading_inner")
-DEGREES = (1, 2, 3)
+FEATURES = ("slope", "roughness", "heading", "slope_inner", "roughness_inner", "heading_inner",
+            "env_pitch", "env_roll", "env_twist", "env_bulge")
+DEGREES = (1, 2)
 SPREAD_DEGREE = 2
 TREND_DEGREE = 3
 SPREAD_Z = 1.2815515655446004  # 90 % quantile of the standard normal
@@ -94,17 +98,32 @@ def design(inputs: np.ndarray, powers: np.ndarray) -> np.ndarray:
     return out.T
 
 
-def model_inputs(slope, roughness, heading, slope_inner, roughness_inner, heading_inner, scales) -> np.ndarray:
-    """The inputs (N, 10) of the mobility model from the two windows' features (radians, metres, radians)."""
+def model_inputs(slope, roughness, heading, slope_inner, roughness_inner, heading_inner, env_pitch, env_roll,
+                 env_twist, env_bulge, scales) -> np.ndarray:
+    """The inputs (N, 17) of the mobility model from the features `FEATURES` (radians, metres,
+    radians; envelope gradients dimensionless, bulge metres) and ``scales`` (slope_max, roughness_max)."""
     values = np.broadcast_arrays(*(np.asarray(v, dtype=float).reshape(-1) for v in
-                                   (slope, roughness, heading, slope_inner, roughness_inner, heading_inner)))
+                                   (slope, roughness, heading, slope_inner, roughness_inner, heading_inner,
+                                    env_pitch, env_roll, env_twist, env_bulge)))
     t_max = math.tan(scales[0])
     cols = []
-    for s, r, h in (values[:3], values[3:]):
+    for s, r, h in (values[0:3], values[3:6]):
         t = np.tan(s) / t_max
         gx, gy = t * np.cos(h), t * np.sin(h)
         cols += [gx, gy, np.abs(gx), np.abs(gy), r / scales[1]]
+    env = [v / t_max for v in values[6:9]]
+    cols += env + [np.abs(v) for v in env] + [values[9] / scales[1]]
     return np.column_stack(cols)
+
+
+def plane_features(slope, roughness, heading) -> dict:
+    """All `FEATURES` of a uniform plane-plus-noise patch from its (slope, roughness, heading): the
+    inner window like the outer, the envelope as the plane's gradient in the robot's frame."""
+    slope, roughness, heading = (np.asarray(v, dtype=float) for v in (slope, roughness, heading))
+    t = np.tan(slope)
+    return {"slope": slope, "roughness": roughness, "heading": heading, "slope_inner": slope,
+            "roughness_inner": roughness, "heading_inner": heading, "env_pitch": t * np.cos(heading),
+            "env_roll": -t * np.sin(heading), "env_twist": np.zeros_like(t), "env_bulge": np.zeros_like(t)}
 
 
 def complexity(slope, roughness, scales):
@@ -136,7 +155,7 @@ class MobilityModel:
         features of the training rows, ``{"slope": (lo, hi) rad, "roughness": (lo, hi) m}``;
         predictions outside warn.
     window_half_size, inner_half_size : m, half sides of the two windows measured (the robot's
-        reach and `window.INNER_FRACTION` of it).
+        reach and `window.INNER_FRACTION` of it). envelope : (a, w, box_half) m of the envelope.
     scales : (slope_max rad, roughness_max m) normalising the inputs and the complexity.
     targets : names. powers : (P, 6) monomial exponents (degree <= 4).
     coef : target -> (P_t,) coefficients of the mean; spread_coef : target -> (P_2,) of E|residual|.
@@ -151,6 +170,7 @@ class MobilityModel:
     trained: dict
     window_half_size: float
     inner_half_size: float
+    envelope: tuple[float, float, float]
     scales: tuple[float, float]
     targets: list[str]
     powers: np.ndarray
@@ -176,12 +196,10 @@ class MobilityModel:
             object.__setattr__(self, "_matrices", cached)
         return cached
 
-    def evaluate(self, slope, roughness, heading, slope_inner, roughness_inner, heading_inner):
-        """Mean and spread (std), each (N, T), at the features of the outer and inner windows
-        (radians, metres, radians; see `FEATURES`)."""
+    def evaluate(self, *features):
+        """Mean and spread (std), each (N, T), at the `FEATURES` (ten arrays, in that order)."""
         mean_c, spread_c, used = self.coefficient_matrices()
-        X = design(model_inputs(slope, roughness, heading, slope_inner, roughness_inner, heading_inner,
-                                self.scales), self.powers[:used])
+        X = design(model_inputs(*features, self.scales), self.powers[:used])
         mean = X @ mean_c
         sigma = MAD_TO_STD * np.maximum(X @ spread_c, 0.0)
         if TIPPED in self.targets:
@@ -203,6 +221,8 @@ class MobilityModel:
                 "trained": {"slope_deg": [math.degrees(v) for v in self.trained["slope"]],
                             "roughness": [float(v) for v in self.trained["roughness"]]},
                 "window_half_size": float(self.window_half_size), "inner_half_size": float(self.inner_half_size),
+                "envelope": {"a": float(self.envelope[0]), "w": float(self.envelope[1]),
+                             "box_half": float(self.envelope[2])},
                 "scales": {"slope_deg": math.degrees(self.scales[0]), "roughness": float(self.scales[1])},
                 "inputs": list(INPUTS), "targets": list(self.targets), "powers": self.powers.tolist(),
                 "coef": {k: np.asarray(v, float).tolist() for k, v in self.coef.items()},
@@ -233,6 +253,8 @@ class MobilityModel:
                                 "roughness": tuple(float(v) for v in data["trained"]["roughness"])},
                        window_half_size=float(data["window_half_size"]),
                        inner_half_size=float(data["inner_half_size"]),
+                       envelope=(float(data["envelope"]["a"]), float(data["envelope"]["w"]),
+                                 float(data["envelope"]["box_half"])),
                        scales=(math.radians(data["scales"]["slope_deg"]), float(data["scales"]["roughness"])),
                        targets=list(data["targets"]), powers=powers,
                        coef={k: np.array(v, float) for k, v in data["coef"].items()},
@@ -299,13 +321,15 @@ def split_indices(n: int, test_fraction: float, seed: int) -> tuple[np.ndarray, 
 
 
 def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, ranges: FeatureRanges,
-              window_half_size: float, test_fraction: float = 0.2, seed: int = 0) -> MobilityModel:
+              window_half_size: float, envelope: tuple[float, float, float], test_fraction: float = 0.2,
+              seed: int = 0) -> MobilityModel:
     """Fit trend and mobility models of every target and measure them on a held-out split.
 
     Parameters
     ----------
     columns : dict of column arrays of a dataset (see `tracktrav.learn.samples.column_names`);
         rows with ``valid`` False are left out.
+    window_half_size : m, the reach window; envelope : (a, w, box_half) m (`window.envelope_geometry`).
     test_fraction : share of the valid rows held out (never seen by any fit, degree choice included).
 
     Returns
@@ -376,7 +400,8 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
                              max(ranges.roughness[1], float(rough[train].max())))}
     return MobilityModel(robot_name=robot_name, robot_hash=robot_hash, method=method, ranges=ranges,
                          trained=trained, window_half_size=float(window_half_size),
-                         inner_half_size=inner_half_size(window_half_size), scales=scales,
+                         inner_half_size=inner_half_size(window_half_size),
+                         envelope=tuple(float(v) for v in envelope), scales=scales,
                          targets=targets, powers=powers, coef=coef, spread_coef=spread_coef, trend=trend,
                          metrics=metrics, info={"n_valid": n_valid, "n_tipped": int(tipped.sum()),
                                                 "n_train": int(len(train)),

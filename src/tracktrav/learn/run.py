@@ -23,6 +23,7 @@ from .engines import make_engine
 from .patches import SAMPLERS, FeatureRanges, check_ranges, sample_specs
 from .regression import MobilityModel, fit_model
 from .samples import SampleTask
+from .window import envelope_geometry
 
 DEFAULT_SAMPLES = 5000
 DEFAULT_CHUNK = 100
@@ -135,7 +136,8 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     columns = folder.read(limit=check_samples(samples))
     m = folder.manifest
     model = fit_model(columns, robot_name=robot.name, robot_hash=m.robot_hash, method=m.method, ranges=m.ranges,
-                      window_half_size=robot.reach, test_fraction=test_fraction, seed=m.seed)
+                      window_half_size=robot.reach, envelope=envelope_geometry(robot), test_fraction=test_fraction,
+                      seed=m.seed)
     model.info.update(seed=m.seed, sampler=m.sampler, samples=int(samples), evaluator=m.evaluator)
     timings = report.timing_table(columns)
     summary = {"robot": {"name": robot.name, "hash": m.robot_hash}, "method": m.method, "seed": m.seed,

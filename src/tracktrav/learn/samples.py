@@ -17,7 +17,7 @@ from ..options import AssessOptions
 from ..robot.model import RobotModel
 from .patches import SampleSpec, make_patch, patch_half_size
 from ..terrain.features import patch_features
-from .window import inner_half_size, wrap_angle
+from .window import WindowMeasurer, envelope_geometry, inner_half_size, wrap_angle
 
 METHODS = ("physics", "quasistatic")
 EVALUATORS = ("assess", "synthetic")
@@ -80,13 +80,16 @@ class SampleTask:
         # The window `predict` measures (WindowMeasurer), computed directly on the one window.
         feats = patch_features(terrain.crop(0.0, 0.0, self.robot.reach))
         inner = patch_features(terrain.crop(0.0, 0.0, inner_half_size(self.robot.reach)))
+        env = WindowMeasurer(terrain, self.robot.reach).envelope(0.0, 0.0, yaw_path, *envelope_geometry(self.robot))
         return {"index": spec.index, "slope_target": spec.slope, "roughness_target": spec.roughness,
                 "heading_target": spec.heading, "correlation_length": spec.correlation_length,
                 "aspect_target": spec.aspect, "noise_seed": spec.noise_seed,
                 "slope": feats.slope, "aspect": feats.aspect, "roughness": feats.roughness,
                 "heading": float(wrap_angle(yaw_path - feats.aspect)),
                 "slope_inner": inner.slope, "aspect_inner": inner.aspect, "roughness_inner": inner.roughness,
-                "heading_inner": float(wrap_angle(yaw_path - inner.aspect)), "yaw_path": yaw_path}
+                "heading_inner": float(wrap_angle(yaw_path - inner.aspect)), "env_pitch": float(env.pitch[0]),
+                "env_roll": float(env.roll[0]), "env_twist": float(env.twist[0]), "env_bulge": float(env.bulge[0]),
+                "yaw_path": yaw_path}
 
     def _quasistatic_rows(self, specs: list[SampleSpec]) -> list[dict]:
         """Quasi-static samples in batches: the patches of up to `MOSAIC_SIDE`^2 samples are tiled into
@@ -166,7 +169,8 @@ def column_names(robot: RobotModel) -> list[str]:
     """Every column of a dataset for ``robot``, in order (angles radians, lengths metres, times ms)."""
     return (["index", "slope_target", "roughness_target", "heading_target", "correlation_length",
              "aspect_target", "noise_seed", "slope", "aspect", "roughness", "heading", "slope_inner",
-             "aspect_inner", "roughness_inner", "heading_inner", "yaw_path"]
+             "aspect_inner", "roughness_inner", "heading_inner", "env_pitch", "env_roll", "env_twist", "env_bulge",
+             "yaw_path"]
             + list(POSE) + ["G", "O", "A"] + [f"flipper_{f.name}" for f in robot.flippers]
             + [f"bogie_{k}" for k in range(len(robot.bogie_tracks))]
             + ["valid", "reason", "converged", "steps"] + [f"t_{s}" for s in STAGES])

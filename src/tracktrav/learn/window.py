@@ -7,6 +7,12 @@ atan(hypot(a, b)) and aspect atan2(b, a); the roughness is the population std of
 that plane, exactly as `tracktrav.terrain.features.patch_features` measures a cropped patch. The
 ten moments the fit needs come from summed-area tables built once per terrain, so each state costs
 O(1) whatever the window size.
+
+`WindowMeasurer.envelope` adds what a plane misses on rough ground: the robot rests on the highest
+points under its tracks, not on their mean. The DEM is max-filtered once (a box of
+``2 * box_half`` metres); its values at the four corners (+-a, +-w) of the robot's frame and at the
+centre give the gradient of that upper envelope along the robot (pitch), across it (roll), its
+twist, and how much higher the corners are than the centre (bulge).
 """
 
 from __future__ import annotations
@@ -30,6 +36,34 @@ INNER_FRACTION = 0.35
 def inner_half_size(reach: float) -> float:
     """Half side (metres) of the inner window for a robot of this ``reach``."""
     return INNER_FRACTION * float(reach)
+
+
+#: Corner points of the envelope features: (ENVELOPE_X_FRACTION * reach, outer edge of the tracks).
+ENVELOPE_X_FRACTION = 0.6
+#: Half side, metres, of the max-filter box of the envelope.
+ENVELOPE_BOX_HALF = 0.1
+
+
+def envelope_geometry(robot) -> tuple[float, float, float]:
+    """(a, w, box_half) metres of the envelope features of ``robot`` (see the module docstring)."""
+    w = max(abs(t.lateral_offset) + t.width / 2 for t in robot.tracks)
+    return ENVELOPE_X_FRACTION * robot.reach, float(w), ENVELOPE_BOX_HALF
+
+
+@dataclass(frozen=True)
+class EnvelopeFeatures:
+    """Upper-envelope features under N states, arrays of shape (N,).
+
+    pitch : gradient of the envelope along the robot's x (front higher > 0), dimensionless;
+    roll : across it (left higher > 0); twist : (fl - fr - rl + rr) / (4 w); bulge : mean corner
+    height minus the centre's, metres; valid : all five points lie on known cells.
+    """
+
+    pitch: np.ndarray
+    roll: np.ndarray
+    twist: np.ndarray
+    bulge: np.ndarray
+    valid: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -84,6 +118,46 @@ class WindowMeasurer:
         np.cumsum(tables, axis=1, out=tables)
         np.cumsum(tables, axis=2, out=tables)
         self._tables = tables
+
+    def _max_filtered(self, box_half: float) -> Terrain:
+        k = max(1, int(round(check_positive(box_half, "box_half") / self.terrain.resolution)))
+        cache = self.__dict__.setdefault("_max_cache", {})
+        if k not in cache:
+            from scipy import ndimage
+
+            h = self.terrain.heights
+            filled = np.where(np.isfinite(h), h, -np.inf)
+            out = ndimage.maximum_filter(filled, size=2 * k + 1, mode="nearest")
+            cache[k] = Terrain(np.where(np.isfinite(out), out, np.nan), self.terrain.resolution, self.terrain.origin)
+        return cache[k]
+
+    def envelope(self, x, y, yaw, a: float, w: float, box_half: float) -> EnvelopeFeatures:
+        """Upper-envelope features (see the module docstring) at states (x, y, yaw).
+
+        The max-filtered DEM is read bilinearly at the five points.
+
+        Parameters
+        ----------
+        x, y, yaw : array_like broadcastable to (N,), metres and radians
+        a, w : float, metres, the corners (+-a, +-w) in the robot's frame (`envelope_geometry`).
+        box_half : float, metres, half side of the max-filter box.
+        """
+        x, y, yaw = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, yaw)))
+        x, y, yaw = (v.reshape(-1) for v in (x, y, yaw))
+        a, w = check_positive(a, "a"), check_positive(w, "w")
+        top = self._max_filtered(box_half)
+        c, s = np.cos(yaw), np.sin(yaw)
+        values, ok = [], np.ones(len(x), bool)
+        for sx, sy in ((a, w), (a, -w), (-a, w), (-a, -w), (0.0, 0.0)):
+            v = top.height_at(x + sx * c - sy * s, y + sx * s + sy * c)
+            ok &= np.isfinite(v)
+            values.append(v)
+        fl, fr, rl, rr, centre = values
+        nan = np.where(ok, 0.0, np.nan)
+        return EnvelopeFeatures(pitch=((fl + fr) - (rl + rr)) / (4 * a) + nan,
+                                roll=((fl + rl) - (fr + rr)) / (4 * w) + nan,
+                                twist=(fl - fr - rl + rr) / (4 * w) + nan,
+                                bulge=(fl + fr + rl + rr) / 4 - centre + nan, valid=ok)
 
     def measure(self, x, y, yaw, half_size: float | None = None) -> WindowFeatures:
         """Features of the windows centred on the cells nearest (x, y).
@@ -155,4 +229,5 @@ def window_features(terrain: Terrain, x, y, yaw, half_size: float) -> WindowFeat
     return WindowMeasurer(terrain, half_size).measure(x, y, yaw)
 
 
-__all__ = ["WindowFeatures", "WindowMeasurer", "window_features", "wrap_angle"]
+__all__ = ["WindowFeatures", "EnvelopeFeatures", "WindowMeasurer", "window_features", "envelope_geometry",
+           "inner_half_size", "wrap_angle"]
