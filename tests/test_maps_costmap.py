@@ -104,6 +104,14 @@ def test_bad_method_options_and_checkpoint_are_named(talos):
         cost_map(np.zeros((5, 5)), talos)
     with pytest.raises(InputError, match=r"^cost scale G must be a finite number > 0, got 0.0$"):
         cost_map(tilted(), talos, cost_scales=(0, 1, 1))
+    with pytest.raises(InputError, match=r"^workers must be a whole number >= 1, got 0$"):
+        cost_map(tilted(), talos, workers=0)
+
+
+def test_physics_chunks_hold_about_1000_states_per_worker(talos, fake):
+    # 41 x 41 terrain, 23 fitting rows x 23 cols x 8 yaws = 184 states a row: 2 workers -> 10 rows a chunk
+    cost_map(tilted(4.0, 0.1), talos, yaws=8, method="physics", workers=2)
+    assert fake == [10 * 184, 10 * 184, 3 * 184]
 
 
 # ---------------------------------------------------------------- layers

@@ -259,6 +259,7 @@ def candidate_arcs(terrain: Terrain, robot: RobotModel, x, y, yaw, *, arcs=9, le
     if not isinstance(options, AssessOptions):
         raise InputError(f"options must be an AssessOptions, got {type(options).__name__}")
     scales = check_cost_scales(cost_scales)
+    workers = None if workers is None else check_count(workers, "workers")
     states = arc_states(start[0], start[1], start[2], curvatures, s)
     _check_inside(terrain, robot, options, start, states, curvatures, s)
 

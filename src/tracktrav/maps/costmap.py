@@ -9,6 +9,7 @@ over yaw a planner wants (`aggregate`).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,7 +27,10 @@ POSE_LAYERS = ("z", "roll", "pitch")
 COST_LAYERS = ("G", "O", "A")
 REASON_VALID = ""
 REASON_NO_FIT = "the robot does not fit here: too near the terrain edge"
-STATES_PER_CHUNK = {"quasistatic": 16384, "physics": 1}  # at least one map row per chunk
+#: states per `assess_many` call (at least one map row): quasistatic, for a live progress bar; physics,
+#: per worker process, so the idle tail at the end of each call stays small while a Ctrl-C loses
+#: at most one chunk (about 1000 states per core).
+STATES_PER_CHUNK = {"quasistatic": 16384, "physics": 1000}
 
 
 def flipper_layer(name: str) -> str:
@@ -186,10 +190,14 @@ class CostMap:
         return load_costmap(path)
 
 
-def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_rows) -> list[tuple[int, int]]:
+def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_rows,
+            workers) -> list[tuple[int, int]]:
     r0, r1 = rows_fit
     if chunk_rows is None:
-        chunk_rows = max(1, STATES_PER_CHUNK[method] // max(states_per_row, 1))
+        target = STATES_PER_CHUNK[method]
+        if method == "physics":
+            target *= (os.cpu_count() or 1) if workers is None else max(1, int(workers))
+        chunk_rows = max(1, target // max(states_per_row, 1))
     else:
         chunk_rows = check_count(chunk_rows, "chunk_rows")
     return [(a, min(a + chunk_rows, r1 + 1)) for a in range(r0, r1 + 1, chunk_rows)]
@@ -216,8 +224,8 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
         Save each finished chunk there and, if it already holds finished rows of a run with the
         same inputs, reuse them (a run with different inputs raises `InputError`). The caller
         removes it once the map is saved.
-    chunk_rows : map rows per `assess_many` call (default: 1 for physics, about 16,384 states
-        for quasistatic).
+    chunk_rows : map rows per `assess_many` call, the unit of progress and of checkpoints (default:
+        about 1000 states per worker for physics, 16,384 states for quasistatic; at least one row).
     cost_scales : `CostScales` or (G, O, A) for the combined cost (default ``CostScales()``).
 
     Returns
@@ -245,6 +253,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
     scales = check_cost_scales(cost_scales)
     if checkpoint is not None and not isinstance(checkpoint, Checkpoint):
         raise InputError(f"checkpoint must be a tracktrav.maps.Checkpoint, got {type(checkpoint).__name__}")
+    workers = None if workers is None else check_count(workers, "workers")
     grid = map_grid(terrain, robot, stride, options)
     check_known_ground(terrain, robot, grid)
 
@@ -269,7 +278,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
 
     (c0, c1) = grid.cols_fit
     n_cols = c1 - c0 + 1
-    chunks = [(a, b) for a, b in _chunks(grid.rows_fit, n_cols * n_yaw, method, chunk_rows)
+    chunks = [(a, b) for a, b in _chunks(grid.rows_fit, n_cols * n_yaw, method, chunk_rows, workers)
               if not done[a:b].all()]
     reason_index = {r: i for i, r in enumerate(reasons)}
     bar = _progress_bar(progress, sum((b - a) * n_cols * n_yaw for a, b in chunks), method)
