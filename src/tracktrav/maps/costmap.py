@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..options import AssessOptions
+from ..progress import ProgressBar
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
 from . import _batch
@@ -281,8 +282,8 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
     chunks = [(a, b) for a, b in _chunks(grid.rows_fit, n_cols * n_yaw, method, chunk_rows, workers)
               if not done[a:b].all()]
     reason_index = {r: i for i, r in enumerate(reasons)}
-    bar = _progress_bar(progress, sum((b - a) * n_cols * n_yaw for a, b in chunks), method)
-    try:
+    total = sum((b - a) * n_cols * n_yaw for a, b in chunks)
+    with ProgressBar(total, f"{method} map (states)", bool(progress) and total > 0) as bar:
         for a, b in chunks:
             states = grid.states(a, b, yaw_list)
             batch = _batch.run_batch(terrain, robot, states, method=method, options=options, workers=workers)
@@ -290,11 +291,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
             done[a:b] = True
             if checkpoint is not None:
                 checkpoint.save(fingerprint, done, layers, valid, reason_code, reasons)
-            if bar is not None:
-                bar[0].update(bar[1], advance=len(states))
-    finally:
-        if bar is not None:
-            bar[0].stop()
+            bar.update(len(states))
     return CostMap(yaws=yaw_list, resolution=grid.resolution, origin=grid.origin, stride=grid.stride,
                    method=method, robot=robot.name, flipper_names=tuple(f.name for f in robot.flippers),
                    layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=fits,
@@ -325,17 +322,3 @@ def _store(batch, row_span, col_span, n_yaw, robot, layers, valid, reason_code, 
             reasons.append(text)
         codes[i] = reason_index[text]
     reason_code[:, a:b, ca:cb] = codes.reshape(shape).transpose(2, 0, 1)
-
-
-def _progress_bar(progress: bool, total: int, method: str):
-    if not progress or total == 0:
-        return None
-    from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
-
-    bar = Progress(TextColumn(f"{method} map"), BarColumn(), MofNCompleteColumn(), TextColumn("states"),
-                   TimeElapsedColumn(), TimeRemainingColumn(), console=Console(stderr=True), transient=False)
-    task = bar.add_task("map", total=total)
-    bar.start()
-    return bar, task
