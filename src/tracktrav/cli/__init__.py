@@ -33,7 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in args
     args = [a for a in args if a != "--debug"]
     try:
-        app(args=args, prog_name="tracktrav", standalone_mode=False)
+        # without standalone mode the CLI library returns (not raises) the status of an Exit,
+        # e.g. 130 for Ctrl-C
+        status = app(args=args, prog_name="tracktrav", standalone_mode=False)
     except TracktravError as exc:
         if debug:
             raise
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"tracktrav: error: {exc.format_message()}", file=sys.stderr)
             return 2
         raise
-    return 0
+    return status if isinstance(status, int) else 0
 
 
 def run() -> None:
