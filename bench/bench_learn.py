@@ -5,9 +5,9 @@
     .venv/bin/python bench/bench_learn.py --physics-samples 200 --qs-samples 1024 --repeats 3
 
 Prints medians over ``--repeats`` runs and names the machine. Engine figures: ``samples/s`` is the
-steady rate once the workers are up (what 5,000 samples cost is 5000 / rate + the start-up), and
-``start s`` is the engine start-up (process pool spawn or ``ray.init``) plus the first chunk's
-imports/JIT. Nothing here is a test.
+steady rate after the first chunk, and ``warm-up s`` the rest of the wall time (engine start-up:
+process pool spawn or ``ray.init``, plus the first chunk's worker start, imports and JIT); what
+5,000 samples cost is 5000 / rate + warm-up. Nothing here is a test.
 """
 
 from __future__ import annotations
@@ -62,33 +62,35 @@ def bench_predict(robot, repeats: int, n: int = 10_000) -> None:
           f"{statistics.median(reuse) / n * 1e6:8.2f} us/state   (target <= 10 us/state)")
 
 
-def bench_engine(robot, method: str, engine: str, workers: int, samples: int, repeats: int) -> tuple[float, float]:
-    rates, starts = [], []
+def bench_engine(robot, method: str, engine: str, workers: int, samples: int, repeats: int):
+    """Median (steady samples/s, warm-up s) over ``repeats`` fresh runs."""
+    rates, warmups = [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             _, stats = generate(robot, tmp, samples, method=method, engine=engine, workers=workers,
-                                chunk_size=max(8, samples // (4 * workers)))
+                                chunk_size=max(4, samples // (8 * workers)) * workers)
             wall = time.perf_counter() - t0
-        rates.append(stats.samples_per_s)
-        starts.append(wall - stats.seconds)
-    return statistics.median(rates), statistics.median(starts)
+        rate = stats.steady_samples_per_s
+        rates.append(rate)
+        warmups.append(wall - (stats.written - stats.first_chunk) / rate)
+    return statistics.median(rates), statistics.median(warmups)
 
 
 def bench_engines(robot, methods: dict[str, int], engines, worker_counts, repeats: int) -> None:
-    print(f"{'method':<12}{'engine':<8}{'workers':>8}{'samples':>9}{'samples/s':>12}{'start s':>9}"
+    print(f"{'method':<12}{'engine':<8}{'workers':>8}{'samples':>9}{'samples/s':>12}{'warm-up s':>11}"
           f"{'5000 samples, s':>17}")
     for method, samples in methods.items():
         target = 10.0 if method == "physics" else 1.0
         for engine in engines:
             for workers in worker_counts:
                 try:
-                    rate, start = bench_engine(robot, method, engine, workers, samples, repeats)
+                    rate, warmup = bench_engine(robot, method, engine, workers, samples, repeats)
                 except tracktrav.TracktravError as exc:
                     print(f"{method:<12}{engine:<8}{workers:>8}  skipped: {exc}")
                     continue
-                print(f"{method:<12}{engine:<8}{workers:>8}{samples:>9}{rate:>12.1f}{start:>9.1f}"
-                      f"{5000 / rate + start:>17.1f}   (target <= {target:g} s)", flush=True)
+                print(f"{method:<12}{engine:<8}{workers:>8}{samples:>9}{rate:>12.1f}{warmup:>11.1f}"
+                      f"{5000 / rate + warmup:>17.1f}   (target <= {target:g} s)", flush=True)
 
 
 def main() -> None:

@@ -65,8 +65,9 @@ def register(app: typer.Typer) -> None:
                            seed=seed, sampler=sampler, ranges=ranges, resolution=resolution, format=data_format,
                            chunk_size=chunk, figure=figure, progress=progress)
         s = result.stats
-        console.print(f"samples: {samples} ({s.existing} already there, {s.written} evaluated now"
-                      + (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s" if s.written else "") + ")")
+        rate = (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s; after the first chunk's warm-up of "
+                f"{s.first_chunk_seconds:.1f} s: {s.steady_samples_per_s:.1f} samples/s") if s.written else ""
+        console.print(f"samples: {samples} ({s.existing} already there, {s.written} evaluated now{rate})")
         console.print(f"valid {result.summary['valid']}, converged {result.summary['converged']}, tipped over or "
                       f"slid off the patch {result.summary['tipped']} (left out of the cost fits)")
         console.print("held-out accuracy (R2, MAE; band = share inside the 10-90 % band):")

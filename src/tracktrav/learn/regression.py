@@ -13,7 +13,8 @@ robot stayed upright on its patch; plus ``tipped``, the rate of the others, when
   normalised by tan(slope_max)) and the roughness / roughness_max; plus the upper envelope under
   the tracks (`window.WindowMeasurer.envelope`: its pitch, roll and twist gradients, their absolute
   values, and its bulge): seventeen inputs. It is fitted by ridge least squares; its total degree
-  (1 or 2) is chosen per target on a validation split of the training rows. The spread is a second, quadratic polynomial fitted to the absolute residuals:
+  (1 or 2) is chosen per target on a validation split of the training rows. The spread is a
+  second, quadratic polynomial fitted to the absolute residuals:
   sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals); the band is mean +/- 1.2816
   sigma (10 % and 90 % quantiles under that assumption; its held-out coverage is reported).
 

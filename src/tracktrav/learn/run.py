@@ -38,16 +38,28 @@ def check_samples(samples) -> int:
 
 @dataclass
 class GenerateStats:
-    """What one `generate` call did: samples requested, already there, written now, seconds."""
+    """What one `generate` call did: samples requested, already there, written now, seconds.
+
+    ``seconds`` runs from the engine being up to the last chunk written; ``first_chunk_seconds`` and
+    ``first_chunk`` (samples) tell the warm-up (worker start, imports, JIT) apart from the steady rate.
+    """
 
     requested: int
     existing: int
     written: int
     seconds: float
+    first_chunk: int = 0
+    first_chunk_seconds: float = 0.0
 
     @property
     def samples_per_s(self) -> float:
         return self.written / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def steady_samples_per_s(self) -> float:
+        """Rate after the first chunk (NaN with a single chunk)."""
+        rest, dt = self.written - self.first_chunk, self.seconds - self.first_chunk_seconds
+        return rest / dt if rest > 0 and dt > 0 else float("nan")
 
 
 def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, method: str = "physics",
@@ -106,6 +118,8 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
         for columns in runner.map_chunks(task, chunks):
             folder.write_chunk(columns)
             stats.written += len(columns["index"])
+            if not stats.first_chunk:
+                stats.first_chunk, stats.first_chunk_seconds = stats.written, time.perf_counter() - start
             if progress:
                 progress(existing + stats.written, samples)
         stats.seconds = time.perf_counter() - start
@@ -146,7 +160,9 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
                "converged": int(np.asarray(columns["converged"], bool).sum()),
                "tipped": int(model.info.get("n_tipped", 0)),
                "this_run": {"written": stats.written, "existing": stats.existing, "seconds": stats.seconds,
-                            "samples_per_s": stats.samples_per_s},
+                            "samples_per_s": stats.samples_per_s,
+                            "steady_samples_per_s": stats.steady_samples_per_s,
+                            "first_chunk_seconds": stats.first_chunk_seconds},
                "accuracy": model.metrics, "timings_ms": timings, "machine": report.machine()}
     out = Path(out_dir)
     paths = {"model": out / "model.json", "summary": out / "summary.json", "timings": out / "timings.md"}
