@@ -135,8 +135,8 @@ def test_batch_matches_single_and_is_deterministic(talos):
     terrain = gen.rough(4.0, 0.05, roughness=0.05, correlation_length=0.25, rng=3)
     rng = np.random.default_rng(11)
     states = np.column_stack([rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.uniform(-np.pi, np.pi, 12)])
-    b1 = assess_batch(terrain, talos, states)
-    b2 = assess_batch(terrain, talos, states[::-1])
+    b1 = assess_batch(terrain, talos, states, sampling="fine")
+    b2 = assess_batch(terrain, talos, states[::-1], sampling="fine")
     assert b1.valid.all() and b1.method == "quasistatic" and not b1.drift_modelled
     for i in (0, 5, 11):
         a = assess_one(terrain, talos, *states[i])
@@ -156,7 +156,8 @@ def test_coarse_sampling_agrees_with_fine(talos):
     states = np.column_stack([rng.uniform(-1, 1, 16), rng.uniform(-1, 1, 16), rng.uniform(-np.pi, np.pi, 16)])
     fine = assess_batch(terrain, talos, states, sampling="fine")
     coarse = assess_batch(terrain, talos, states, sampling="coarse")
-    for name, tol in (("roll", np.radians(0.5)), ("pitch", np.radians(0.5)), ("z", 0.005)):
+    for name, tol in (("roll", np.radians(0.5)), ("pitch", np.radians(0.5)), ("z", 0.005), ("G", 0.01),
+                      ("A", 0.05)):  # A follows the flippers' contact points, the most sampling-sensitive
         diff = np.abs(getattr(fine, name) - getattr(coarse, name))
         assert np.median(diff) < tol / 2 and diff.max() < 4 * tol, name
 

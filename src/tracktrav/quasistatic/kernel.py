@@ -358,13 +358,14 @@ def _footprint(heights, nan_sat, slope_blocks, block, ox, oy, res, x, y, radius)
 
 
 @numba.njit(cache=True, nogil=True)
-def _flipper_gap(k, alpha, fpts, f0, f1, fdir, A, c, heights, ox, oy, inv_res):
+def _flipper_gap(k, alpha, fpts, f0, f1, fdir, A, c, heights, ox, oy, inv_res, r_pivot):
     """Gaps of flipper k's samples at angle alpha: (smallest gap m, smallest gap / hinge radius).
 
     world = c + A @ (M @ Ry(alpha) @ p) with A = R_world @ R_parent and c the pivot in the world.
     A sample at hinge radius rho moves at most rho * dalpha when the flipper turns by dalpha, so
-    the second value bounds the turn before any sample can reach the terrain. NaN when off the
-    terrain.
+    the second value bounds the turn before any sample can reach the terrain. Samples on the pivot
+    wheel (hinge radius ``r_pivot``) are left out of that bound: turning maps that circle onto
+    itself. NaN when off the terrain.
     """
     ca, sa = math.cos(alpha), math.sin(alpha)
     d = fdir[k]
@@ -385,7 +386,7 @@ def _flipper_gap(k, alpha, fpts, f0, f1, fdir, A, c, heights, ox, oy, inv_res):
         if g < gmin:
             gmin = g
         rho = math.sqrt(px * px + pz * pz)
-        if rho > 1e-9 and g / rho < rmin:
+        if rho > r_pivot * (1.0 + 1e-6) and g / rho < rmin:
             rmin = g / rho
     return gmin, rmin
 
@@ -699,7 +700,7 @@ def solve_state(x, y, yaw, heights, nan_sat, slope_blocks, block, ox, oy, res, r
         free_below = math.nan
         flag = 0
         while True:
-            g, g_rho = _flipper_gap(k, alpha, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res)
+            g, g_rho = _flipper_gap(k, alpha, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res, frho[k])
             if g != g:
                 return LEFT_MAP, iters, converged, 0
             if g < 0.0:
@@ -723,7 +724,7 @@ def solve_state(x, y, yaw, heights, nan_sat, slope_blocks, block, ox, oy, res, r
             lo, hi = free_below, alpha
             while hi - lo > flip_tol:
                 mid = 0.5 * (lo + hi)
-                g, _ = _flipper_gap(k, mid, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res)
+                g, _ = _flipper_gap(k, mid, fpts, f0, f1, fdir, Af, cf, heights, ox, oy, inv_res, frho[k])
                 if g < 0.0:
                     hi = mid
                 else:

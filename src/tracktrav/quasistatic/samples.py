@@ -252,8 +252,9 @@ class SolverArrays:
     mv, mroot, mass : body centres of mass (B, 3) in root frames, roots (B,), masses (B,) kg.
     fpts : (F, 3) flipper samples in their flipper frames; fstart_idx : (nf + 1,) int64, flipper k
         owns rows fstart_idx[k]:fstart_idx[k + 1].
-    fparent : (nf,) root of each flipper (-1 chassis, else bogie); frho : (nf,) largest distance of
-        a flipper sample from its hinge axis, m; fcom : (nf, 3) centre of mass in the flipper frame.
+    fparent : (nf,) root of each flipper (-1 chassis, else bogie); frho : (nf,) radius of each
+        flipper's pivot wheel, m (a turn maps its samples onto each other); fcom : (nf, 3) centre of
+        mass in the flipper frame.
     uv, uroot : underside samples of G (U, 3) in root frames and their roots.
     vroot, vkind, vcen, vhalf : the primitives terrain vertices are tested against: root (-1 chassis
         or a bogie), kind (0 = chassis box from below, 1 = track stadium: belt box + axle cylinders),
@@ -317,7 +318,7 @@ def solver_arrays(robot: RobotModel, fineness: str = "fine", clearance_spacing: 
         p = a.pts[a.body == 1 + nb + k]
         fpts.append(p)
         fidx.append(fidx[-1] + len(p))
-        frho.append(float(np.hypot(p[:, 0], p[:, 2]).max()))
+        frho.append(float(robot.flippers[k].radius_pivot))
         pv.append(_flipper_to_root(a, k, p, a.flip_start[k]))
         proot.append(np.full(len(p), root_of_body[1 + nb + k], np.int64))
     mv = a.mass_pts.copy()

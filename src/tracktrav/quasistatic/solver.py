@@ -24,6 +24,9 @@ from ..costs.stability import angle_stability
 METHOD = "quasistatic"
 #: Levenberg-Marquardt iteration cap of the pose solve (past it: converged = False).
 MAX_ITER = 200
+#: underside spacing (m) of G with ``sampling="coarse"`` (G's cost grows fast with its samples; the
+#: difference to the 0.02 m default is checked in tests/test_quasistatic_solver.py).
+COARSE_CLEARANCE_SPACING = 0.04
 #: contacts kept per state by `assess_batch` (support-polygon vertices; more are truncated).
 BATCH_MAX_CONTACTS = 64
 
@@ -63,8 +66,15 @@ def _check_sampling(sampling: str) -> str:
     return sampling
 
 
+def _clearance_spacing(options, sampling: str) -> float:
+    """Underside sample spacing of G: the option's, at least `COARSE_CLEARANCE_SPACING` when coarse."""
+    if sampling == "coarse":
+        return max(float(options.clearance_spacing), COARSE_CLEARANCE_SPACING)
+    return float(options.clearance_spacing)
+
+
 def _run(terrain, robot, states, options, sampling, hull_only, kmax):
-    arrays = solver_arrays(robot, sampling, options.clearance_spacing)
+    arrays = solver_arrays(robot, sampling, _clearance_spacing(options, sampling))
     weights = np.asarray(check_weights(options.weights if options.weights is not None else robot.cost_weights))
     tol = options.flipper_tolerance
     flip_tol = -1.0 if tol is None else float(tol)
@@ -95,7 +105,8 @@ def assess_one(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: flo
         Reads ``flipper_tolerance`` (bisection of each flipper's contact angle), ``clearance_spacing``
         (underside samples of G) and ``weights`` (of O). The physics fields do not apply.
     sampling : ``"fine"`` (default) or ``"coarse"``: spacing of the contact samples (see
-        `tracktrav.quasistatic.samples.FINENESS`).
+        `tracktrav.quasistatic.samples.FINENESS`); coarse also spaces G's underside samples at
+        least `COARSE_CLEARANCE_SPACING` apart.
 
     Returns
     -------
@@ -112,7 +123,7 @@ def assess_one(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: flo
     sampling = _check_sampling(sampling)
     x, y, yaw = (check_finite_float(v, name) for v, name in ((x, "x"), (y, "y"), (yaw, "yaw")))
     t0 = time.perf_counter()
-    arrays = solver_arrays(robot, sampling, options.clearance_spacing)
+    arrays = solver_arrays(robot, sampling, _clearance_spacing(options, sampling))
     kmax = len(arrays.pv) + len(arrays.fpts)
     out, arrays = _run(terrain, robot, np.array([[x, y, yaw]]), options, sampling, False, kmax)
     ms = (time.perf_counter() - t0) * 1e3
@@ -139,7 +150,7 @@ def assess_one(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: flo
 
 
 def assess_batch(terrain: Terrain, robot: RobotModel, states, options: AssessOptions | None = None, *,
-                 sampling: str = "fine", keep_contacts: bool = True) -> BatchAssessment:
+                 sampling: str = "coarse", keep_contacts: bool = True) -> BatchAssessment:
     """Quasi-static assessments of many states in one compiled, parallel pass.
 
     Parameters
@@ -148,7 +159,8 @@ def assess_batch(terrain: Terrain, robot: RobotModel, states, options: AssessOpt
     robot : RobotModel
     states : array_like of shape (N, 3): (x, y, yaw) rows, metres and radians.
     options : AssessOptions, optional (see `assess_one`).
-    sampling : ``"fine"`` or ``"coarse"`` contact samples (see `assess_one`).
+    sampling : ``"coarse"`` (default: the batch mode, about 2.5 x fewer contact samples and G's
+        underside samples at least `COARSE_CLEARANCE_SPACING` apart) or ``"fine"`` (as `assess_one`).
     keep_contacts : when True, ``contacts[i]`` holds state i's support-polygon contact points
         (the 2D convex hull of its contacts seen from above, counter-clockwise, at most
         `BATCH_MAX_CONTACTS`); when False every entry is empty (faster for large maps).
