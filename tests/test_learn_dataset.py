@@ -186,3 +186,21 @@ def test_bad_generate_input(talos, tmp_path):
         run(talos, tmp_path / "e", 5)
     with pytest.raises(InputError, match="is not a dataset folder"):
         read_dataset(tmp_path / "nothing")
+
+
+def test_stored_features_are_what_predict_measures_on_the_patch(talos):
+    from tracktrav.learn.patches import make_patch
+    from tracktrav.learn.window import WindowMeasurer, envelope_geometry, inner_half_size
+
+    task = SampleTask(robot=talos, evaluator="synthetic")
+    specs = sample_specs(np.arange(5), FeatureRanges(), seed=9)
+    cols = task(specs)
+    for k, spec in enumerate(specs):
+        patch = make_patch(spec, task.half_size, task.resolution)
+        m = WindowMeasurer(patch, talos.reach)
+        yaw = cols["yaw_path"][k]
+        outer, inner = m.measure(0.0, 0.0, yaw), m.measure(0.0, 0.0, yaw, inner_half_size(talos.reach))
+        env = m.envelope(0.0, 0.0, yaw, *envelope_geometry(talos))
+        assert cols["slope"][k] == outer.slope[0] and cols["heading"][k] == outer.heading[0]
+        assert cols["roughness_inner"][k] == inner.roughness[0] and cols["env_bulge"][k] == env.bulge[0]
+        assert cols["env_pitch"][k] == env.pitch[0] and cols["env_roll"][k] == env.roll[0]

@@ -16,7 +16,6 @@ from ..errors import InputError, TracktravError
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from .patches import SampleSpec, make_patch, patch_half_size
-from ..terrain.features import patch_features
 from .window import WindowMeasurer, envelope_geometry, inner_half_size, wrap_angle
 
 METHODS = ("physics", "quasistatic")
@@ -60,7 +59,7 @@ class SampleTask:
     @property
     def half_size(self) -> float:
         """Half side of each patch, metres: reach + the physics margin + one cell."""
-        return patch_half_size(self.robot.reach, self.options.patch_margin, self.resolution)
+        return patch_half_size(self._reach, self.options.patch_margin, self.resolution)
 
     @property
     def columns(self) -> list[str]:
@@ -77,19 +76,29 @@ class SampleTask:
 
     def _features_row(self, spec: SampleSpec, terrain) -> dict:
         yaw_path = float(wrap_angle(spec.aspect + spec.heading))
-        # The window `predict` measures (WindowMeasurer), computed directly on the one window.
-        feats = patch_features(terrain.crop(0.0, 0.0, self.robot.reach))
-        inner = patch_features(terrain.crop(0.0, 0.0, inner_half_size(self.robot.reach)))
-        env = WindowMeasurer(terrain, self.robot.reach).envelope(0.0, 0.0, yaw_path, *envelope_geometry(self.robot))
+        # The windows `predict` measures, by the same code (`WindowMeasurer`).
+        reach = self._reach
+        measurer = WindowMeasurer(terrain, reach)
+        feats = measurer.measure(0.0, 0.0, yaw_path)
+        inner = measurer.measure(0.0, 0.0, yaw_path, inner_half_size(reach))
+        env = measurer.envelope(0.0, 0.0, yaw_path, *envelope_geometry(self.robot))
         return {"index": spec.index, "slope_target": spec.slope, "roughness_target": spec.roughness,
                 "heading_target": spec.heading, "correlation_length": spec.correlation_length,
                 "aspect_target": spec.aspect, "noise_seed": spec.noise_seed,
-                "slope": feats.slope, "aspect": feats.aspect, "roughness": feats.roughness,
-                "heading": float(wrap_angle(yaw_path - feats.aspect)),
-                "slope_inner": inner.slope, "aspect_inner": inner.aspect, "roughness_inner": inner.roughness,
-                "heading_inner": float(wrap_angle(yaw_path - inner.aspect)), "env_pitch": float(env.pitch[0]),
-                "env_roll": float(env.roll[0]), "env_twist": float(env.twist[0]), "env_bulge": float(env.bulge[0]),
-                "yaw_path": yaw_path}
+                "slope": float(feats.slope[0]), "aspect": float(feats.aspect[0]),
+                "roughness": float(feats.roughness[0]), "heading": float(feats.heading[0]),
+                "slope_inner": float(inner.slope[0]), "aspect_inner": float(inner.aspect[0]),
+                "roughness_inner": float(inner.roughness[0]), "heading_inner": float(inner.heading[0]),
+                "env_pitch": float(env.pitch[0]), "env_roll": float(env.roll[0]), "env_twist": float(env.twist[0]),
+                "env_bulge": float(env.bulge[0]), "yaw_path": yaw_path}
+
+    @property
+    def _reach(self) -> float:
+        cached = self.__dict__.get("_reach_value")
+        if cached is None:
+            cached = self.robot.reach
+            object.__setattr__(self, "_reach_value", cached)
+        return cached
 
     def _quasistatic_rows(self, specs: list[SampleSpec]) -> list[dict]:
         """Quasi-static samples in batches: the patches of up to `MOSAIC_SIDE`^2 samples are tiled into

@@ -147,12 +147,11 @@ class WindowMeasurer:
         a, w = check_positive(a, "a"), check_positive(w, "w")
         top = self._max_filtered(box_half)
         c, s = np.cos(yaw), np.sin(yaw)
-        values, ok = [], np.ones(len(x), bool)
-        for sx, sy in ((a, w), (a, -w), (-a, w), (-a, -w), (0.0, 0.0)):
-            v = top.height_at(x + sx * c - sy * s, y + sx * s + sy * c)
-            ok &= np.isfinite(v)
-            values.append(v)
-        fl, fr, rl, rr, centre = values
+        corners = np.array([[a, w], [a, -w], [-a, w], [-a, -w], [0.0, 0.0]])
+        px = x + corners[:, :1] * c - corners[:, 1:] * s  # (5, N)
+        py = y + corners[:, :1] * s + corners[:, 1:] * c
+        fl, fr, rl, rr, centre = top.height_at(px, py)
+        ok = np.isfinite(fl) & np.isfinite(fr) & np.isfinite(rl) & np.isfinite(rr) & np.isfinite(centre)
         nan = np.where(ok, 0.0, np.nan)
         return EnvelopeFeatures(pitch=((fl + fr) - (rl + rr)) / (4 * a) + nan,
                                 roll=((fl + rl) - (fr + rr)) / (4 * w) + nan,
