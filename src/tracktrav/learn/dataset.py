@@ -253,6 +253,8 @@ def open_dataset(path, manifest: Manifest) -> DatasetFolder:
     """
     if manifest.format not in FORMATS:
         raise InputError(f"unknown dataset format {manifest.format!r}; expected one of {', '.join(FORMATS)}")
+    if manifest.format == "parquet":
+        require("pyarrow.parquet", "learn")  # before anything is written (CSV needs nothing)
     path = Path(path)
     file = path / MANIFEST
     if path.exists() and not path.is_dir():

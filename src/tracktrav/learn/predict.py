@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..terrain.dem import Terrain
-from .regression import FEATURES, SPREAD_Z, MobilityModel, plane_features
+from .regression import FEATURES, SPREAD_Z, TIPPED, MobilityModel, plane_features
 from .window import EnvelopeFeatures, WindowFeatures, WindowMeasurer
 
 
@@ -58,7 +58,10 @@ class Prediction:
     def band(self, target: str) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) of the 10-90 % band of ``target``, shape (N,) each."""
         k = self._column(target)
-        return self.mean[:, k] - SPREAD_Z * self.spread[:, k], self.mean[:, k] + SPREAD_Z * self.spread[:, k]
+        low, high = self.mean[:, k] - SPREAD_Z * self.spread[:, k], self.mean[:, k] + SPREAD_Z * self.spread[:, k]
+        if target == TIPPED:  # a rate
+            low, high = np.clip(low, 0.0, 1.0), np.clip(high, 0.0, 1.0)
+        return low, high
 
     def to_dicts(self) -> list[dict]:
         """One JSON-ready dict per state: ``valid``, ``in_range``, ``features`` (reach window),
@@ -66,12 +69,13 @@ class Prediction:
         angles (flipper targets, features) in degrees with ``_deg`` keys."""
         out = []
         f, g, e = self.features, self.inner, self.envelope
+        bands = {name: self.band(name) for name in self.targets}
         for i in range(len(self.valid)):
             preds = {}
             for k, name in enumerate(self.targets):
                 scale = 180 / math.pi if name.startswith("flipper_") else 1.0
                 key = f"{name}_deg" if name.startswith("flipper_") else name
-                lo, hi = self.mean[i, k] - SPREAD_Z * self.spread[i, k], self.mean[i, k] + SPREAD_Z * self.spread[i, k]
+                lo, hi = (float(v[i]) for v in bands[name])
                 preds[key] = {"mean": _num(self.mean[i, k] * scale), "spread": _num(self.spread[i, k] * scale),
                               "low": _num(lo * scale), "high": _num(hi * scale)}
             out.append({"valid": bool(self.valid[i]), "in_range": bool(self.in_range[i]),

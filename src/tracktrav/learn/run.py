@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, require
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from . import report
@@ -146,6 +146,8 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     ``timings.md`` and, with ``figure``, ``fig9.png`` (needs the ``viz`` extra).
     Keyword arguments go to `generate`.
     """
+    if figure:
+        require("matplotlib", "viz")  # fail before the long run, not after it
     folder, stats = generate(robot, out_dir, samples, **kwargs)
     columns = folder.read(limit=check_samples(samples))
     m = folder.manifest
