@@ -16,15 +16,15 @@ _WARNING_NAMES = [name for name in mujoco.mjtWarning.__members__ if name != "mjN
 
 def warning_counts(data: mujoco.MjData) -> np.ndarray:
     """Current value of each MuJoCo warning counter, shape (n_warnings,)."""
-    return np.array([data.warning[i].number for i in range(len(_WARNING_NAMES))])
+    return np.array(data.warning.number[:len(_WARNING_NAMES)])
 
 
 def check_step(data: mujoco.MjData, before: np.ndarray, state: dict) -> None:
     """Raise `PhysicsError` if a warning counter rose since ``before`` or the state is not finite."""
     now = warning_counts(data)
-    raised = np.nonzero(now > before)[0]
-    if raised.size:
-        names = ", ".join(_WARNING_NAMES[i] for i in raised)
+    if (now > before).any():
+        names = ", ".join(_WARNING_NAMES[i] for i in np.nonzero(now > before)[0])
         raise PhysicsError(f"MuJoCo raised {names} at t = {data.time:.3f} s", state)
-    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+    # a sum is finite only when every term is: one reduction per array
+    if not (np.isfinite(data.qpos.sum()) and np.isfinite(data.qvel.sum())):
         raise PhysicsError(f"the simulation diverged (non-finite state) at t = {data.time:.3f} s", state)

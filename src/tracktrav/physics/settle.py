@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -24,20 +25,24 @@ class SettleResult:
     speed_history: np.ndarray  # (steps, 2): linear m/s, angular rad/s
 
 
-_PROFILE_CACHE: dict = {}
+_OUTLINE_CACHE: dict = {}
 
 
-def robot_outline(robot: RobotModel) -> tuple[np.ndarray, list[str]]:
-    """Points (P, 3) on the robot's lower surfaces in body frames (flippers at their start angles too)."""
-    cached = _PROFILE_CACHE.get(robot)
+def robot_outline(robot: RobotModel) -> dict[str, np.ndarray]:
+    """Points on the robot's lower surfaces, (P_b, 3) in each body's frame, keyed by body.
+
+    The terrain-facing samples of the base plus the flipper hull vertices: enough to place the
+    robot's lowest point at the overlay.
+    """
+    cached = _OUTLINE_CACHE.get(robot)
     if cached is None:
         points, bodies = underside_samples(robot, 0.04)
-        extra = [p.vertices for p in collision_primitives(robot) if p.kind == "hull"]
-        names = [p.body for p in collision_primitives(robot) if p.kind == "hull"]
-        pts = [points] + extra
-        all_bodies = list(bodies) + [b for b, v in zip(names, extra) for _ in range(len(v))]
-        cached = (np.vstack(pts), all_bodies)
-        _PROFILE_CACHE[robot] = cached
+        bodies = np.array(bodies)
+        cached = {b: points[bodies == b] for b in np.unique(bodies)}
+        for p in collision_primitives(robot):
+            if p.kind == "hull":
+                cached[p.body] = p.vertices
+        _OUTLINE_CACHE[robot] = cached
     return cached
 
 
@@ -58,9 +63,8 @@ def overlay_height(patch: Patch, robot: RobotModel, x_local: float, y_local: flo
     """Base height (patch-local) that puts the robot's lowest point ``drop_height`` above the terrain."""
     terrain = patch.terrain
     cx, cy = patch.frame.offset[:2]
-    points, bodies = robot_outline(robot)
     poses = body_poses(robot, bogie_angles)
-    base = np.vstack([poses[b][0] @ p + poses[b][1] for p, b in zip(points, bodies)])
+    base = np.vstack([pts @ poses[b][0].T + poses[b][1] for b, pts in robot_outline(robot).items()])
     world = base @ matrix_from_rpy(roll, pitch, yaw).T + np.array([x_local, y_local, 0.0])
     ground = terrain.height_at(world[:, 0] + cx, world[:, 1] + cy) - patch.frame.offset[2]
     return float(np.nanmax(ground - world[:, 2])) + drop_height
@@ -96,8 +100,9 @@ def settle(scene: Scene, options, state: dict) -> SettleResult:
     for step in range(options.max_steps):
         mujoco.mj_step(m, d)
         check_step(d, warnings_before, state)
-        linear = float(np.linalg.norm(d.qvel[v_adr:v_adr + 3]))
-        angular = float(np.linalg.norm(d.qvel[v_adr + 3:v_adr + 6]))
+        v = d.qvel[v_adr:v_adr + 6]
+        linear = math.sqrt(v[:3] @ v[:3])
+        angular = math.sqrt(v[3:] @ v[3:])
         history[step] = (linear, angular)
         calm = calm + 1 if (linear < options.linear_tolerance and angular < options.angular_tolerance) else 0
         if calm >= options.rest_steps:
