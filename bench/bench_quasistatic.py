@@ -75,7 +75,7 @@ def main():
                   f"median LM iterations {np.median(b.steps):.0f}, converged {b.converged.mean():.1%})")
     st = states_in(terrain, robot, 4_000, rng)
     dt, _ = timed(lambda: assess_batch(terrain, robot, st, keep_contacts=True), args.repeats)
-    print(f"  fine   N=  4000 with contacts kept: {4000 / dt:9.0f} states/s")
+    print(f"  coarse N=  4000 with contacts kept (the default call): {4000 / dt:9.0f} states/s")
 
     print("\ntime vs DEM size (same 4000 states in the central 4 m x 4 m):")
     st = states_in(gen.plane(4.0, 0.05), robot, 4_000, rng, span=2.0)
