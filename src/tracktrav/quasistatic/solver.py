@@ -78,8 +78,7 @@ def _run(terrain, robot, states, options, sampling, hull_only, kmax):
     weights = np.asarray(check_weights(options.weights if options.weights is not None else robot.cost_weights))
     tol = options.flipper_tolerance
     flip_tol = -1.0 if tol is None else float(tol)
-    n, nb, nf = len(states), robot.n_flippers, len(robot.bogie_tracks)
-    nb, nf = len(robot.bogie_tracks), robot.n_flippers
+    n, nb, nf = len(states), len(robot.bogie_tracks), robot.n_flippers
     out = dict(
         out_f=np.full((n, K.N_FLOAT), np.nan), out_bogie=np.full((n, nb), np.nan),
         out_flip=np.full((n, nf), np.nan), out_flag=np.zeros((n, nf), np.int8),
