@@ -98,6 +98,19 @@ def main():
     print(f"naive baseline (whole-map hfield, 0.2 m drop, settle only): median {np.median(naive_ms):.3f} ms, "
           f"{np.median(naive_steps):.0f} steps")
     print(f"speed-up of the full assessment over the naive settle: {np.median(naive_ms) / np.median(stages['total']):.2f}x")
+    print(f"stabilize per step (patch scene, incl. overlay): "
+          f"{np.median(np.array(stages['stabilize']) / np.array(steps)):.3f} ms")
+    # what the whole-map height field costs per step as the map grows (same robot, same states)
+    for size in (10.0, 40.0):
+        big = generators.rough(size, 0.05, roughness=0.05, correlation_length=0.2, rng=0)
+        model, data, centre, base = naive_model(big, robot, options)
+        per_step = []
+        for x, y, yaw in states[:50]:
+            t0 = time.perf_counter()
+            n = naive_settle(model, data, big, robot, centre, base, x, y, yaw, options)
+            per_step.append((time.perf_counter() - t0) * 1e3 / n)
+        print(f"naive baseline per step on a {size:.0f} m map ({big.shape[0]} x {big.shape[1]} cells): "
+              f"{np.median(per_step):.3f} ms")
 
 
 if __name__ == "__main__":

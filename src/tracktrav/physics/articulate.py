@@ -30,13 +30,10 @@ def flipper_collisions(scene: Scene, angles: np.ndarray) -> np.ndarray:
     mujoco.mj_kinematics(m, d)
     mujoco.mj_collision(m, d)
     hit = np.zeros(len(angles), dtype=bool)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        if c.dist < 0:
-            for g in c.geom:
-                k = scene.geom_flipper[g]
-                if k >= 0:
-                    hit[k] = True
+    if d.ncon:
+        touching = d.contact.geom[d.contact.dist < 0].ravel()  # (pairs of) geoms in penetration
+        k = scene.geom_flipper[touching]
+        hit[k[k >= 0]] = True
     return hit
 
 

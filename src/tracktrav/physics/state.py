@@ -78,7 +78,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
     mujoco.mj_comPos(m, d)
     t2 = time.perf_counter()
 
-    contacts = np.array([d.contact[i].pos for i in range(d.ncon) if d.contact[i].dist < 0]).reshape(-1, 3)
+    contacts = d.contact.pos[d.contact.dist < 0].reshape(-1, 3) if d.ncon else np.zeros((0, 3))
     chassis = scene.chassis_body
     R = d.xmat[chassis].reshape(3, 3)
     roll, pitch, yaw_final = rpy_from_matrix(R)
