@@ -181,6 +181,17 @@ def test_poses_off_the_map_or_near_its_edge(flat, x, y, message):
         tracktrav.assess(flat, Robot.load("talos"), x, y, 0.0)
 
 
+def test_unknown_cells_beyond_the_robots_reach_are_a_void_it_cannot_rest_on(flat):
+    robot = Robot.load("talos")
+    h = flat.heights.copy()
+    h[:, :16] = np.nan  # x <= -0.75 m: inside the simulated patch (0.83 m), beyond the reach (0.68 m)
+    holey = Terrain(h, 0.05, flat.origin)
+    a, b = tracktrav.assess(holey, robot, 0.0, 0.0, 0.0), tracktrav.assess(flat, robot, 0.0, 0.0, 0.0)
+    # the void deepens the height field's elevation range, so its float32 heights round differently
+    assert a.z == pytest.approx(b.z, abs=1e-4) and a.G == pytest.approx(b.G, abs=1e-4)
+    np.testing.assert_allclose(a.flipper_angles, b.flipper_angles, atol=1e-3)
+
+
 def test_unknown_cells_under_the_robot():
     h = generators.plane(3.0, 0.05).heights.copy()
     h[30, 30] = np.nan

@@ -135,13 +135,26 @@ class Patch:
     frame: PatchFrame
 
 
+UNKNOWN_DEPTH = 1.0  # m below the lowest known cell: where a simulated patch puts unknown cells
+
+
 def extract_patch(terrain: Terrain, robot: RobotModel, x: float, y: float, margin: float) -> Patch:
-    """The square patch around (x, y) that the scene simulates; `InputError` when it is unusable."""
+    """The square patch around (x, y) that the scene simulates; `InputError` when it is unusable.
+
+    Every cell within the robot's reach (plus one cell) must be known. Unknown cells beyond it, in
+    the margin, become a void ``UNKNOWN_DEPTH`` below the lowest known cell: the robot can rest on
+    nothing it has not seen, and the DEM itself is left unchanged (its NaNs stay NaN for the costs).
+    """
     patch = terrain.crop(x, y, patch_half_size(robot, margin))
     h = patch.heights
-    if np.isnan(h).any():
-        raise InputError(f"terrain has unknown (NaN) cells within {patch_half_size(robot, margin):.2f} m of "
-                         f"(x={x:.3f}, y={y:.3f}); the robot needs known ground under and around it")
+    unknown = np.isnan(h)
+    if unknown.any():
+        xs, ys = patch.xy_grid()
+        under = np.hypot(xs - x, ys - y) <= robot.reach + patch.resolution
+        if (unknown & under).any():
+            raise InputError(f"terrain has unknown (NaN) cells within {robot.reach:.2f} m of (x={x:.3f}, y={y:.3f}); "
+                             "the robot needs known ground under it")
+        h = np.where(unknown, np.nanmin(h) - UNKNOWN_DEPTH, h)
     base = float(h.min())
     n = h.shape[0]
     centre = patch.origin + (n - 1) / 2 * patch.resolution
