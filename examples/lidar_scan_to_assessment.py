@@ -2,8 +2,10 @@
 
 The MARV scan of ../shared/data/monoforce (ctu-vras/monoforce, BSD-3-Clause) is brought into the
 robot's base frame with its calibration, binned into a 0.1 m DEM (holes up to 0.3 m filled, wider ones
-left unknown), and talos is assessed at a few headings in front of the sensor where the scan saw
-all the ground it needs; the most stable state is drawn.
+left unknown), and talos is assessed at a few headings at a spot in front of the sensor where the scan saw all
+the ground under the robot (the scan is cluttered: no fully seen spot has less than 0.55 m of
+relief); the most stable state is drawn. Some states creep slowly in yaw and end unconverged at
+the step cap: the result says so.
 
     python examples/lidar_scan_to_assessment.py [--data ../shared/data] [--png state.png]
 """
