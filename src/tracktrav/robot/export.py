@@ -15,7 +15,7 @@ from scipy.spatial import ConvexHull
 
 from ..errors import InputError
 from ..transforms import quat_from_matrix
-from .geometry import Primitive, body_origin, collision_primitives, flipper_mount, track_body
+from .geometry import Primitive, body_origin, collision_primitives, flipper_mount
 from .model import RobotModel, box_inertia
 
 FREEJOINT = "root"

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from ...errors import InputError
 from ..clouds import (DemLayers, check_points, check_rigid_transform, crop_box_mask, dem_from_points, outlier_mask,
