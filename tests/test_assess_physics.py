@@ -1,6 +1,7 @@
 """Analytic oracles of the physics pipeline (Algorithms 1 and 2 + costs), for both presets."""
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -170,6 +171,13 @@ def test_json_has_the_public_keys(flat):
     assert set(d["costs"]) == {"G", "O", "A"}
     assert set(d["timings_ms"]) >= {"stabilize", "articulate", "G", "O", "A", "total"}
     assert set(d["flippers"][0]) == {"name", "angle_deg", "in_contact", "at_limit"}
+
+
+def test_json_is_strict_unknown_values_are_null(flat):
+    a = tracktrav.assess(flat, Robot.load("talos"), 0.0, 0.0, 0.0)
+    d = dataclasses.replace(a, A=float("nan"), tipover_angles=np.array([np.inf])).to_dict()
+    text = json.dumps(d, allow_nan=False)
+    assert json.loads(text)["costs"]["A"] is None and json.loads(text)["tipover_angles_deg"] == [None]
 
 
 @pytest.mark.parametrize("x, y, message", [

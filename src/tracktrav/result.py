@@ -11,6 +11,17 @@ def _deg(a) -> float:
     return float(np.degrees(a))
 
 
+def json_ready(value):
+    """``value`` with every non-finite float (NaN, inf) replaced by None, recursively: strict JSON."""
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [json_ready(v) for v in value]
+    return value
+
+
 def _list3(points) -> list[list[float]]:
     return [[float(v) for v in p] for p in np.asarray(points, dtype=float).reshape(-1, 3)]
 
@@ -72,8 +83,11 @@ class Assessment:
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def to_dict(self) -> dict:
-        """The public JSON contract of `tracktrav assess --json` (add keys, never rename)."""
-        return {
+        """The public JSON contract of `tracktrav assess --json` (add keys, never rename).
+
+        Unknown values (NaN, for example A without support) are None, so the result is strict JSON.
+        """
+        return json_ready({
             "method": self.method,
             "converged": bool(self.converged),
             "steps": int(self.steps),
@@ -92,7 +106,7 @@ class Assessment:
             "tipover_angles_deg": [_deg(a) for a in self.tipover_angles],
             "costs": {"G": float(self.G), "O": float(self.O), "A": float(self.A)},
             "timings_ms": {k: float(v) for k, v in self.timings.items()},
-        }
+        })
 
 
 BATCH_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw", "G", "O", "A")

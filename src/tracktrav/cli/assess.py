@@ -24,7 +24,7 @@ def print_assessment(a, title: str = "") -> None:
 
     console = _console()
     d = a.to_dict()
-    p, dr, c, t = d["pose"], d["drift"], d["costs"], d["timings_ms"]
+    p, dr, t = d["pose"], d["drift"], d["timings_ms"]
     if title:
         console.print(f"[bold]{title}[/bold]")
     console.print(f"method {d['method']}   converged {d['converged']} after {d['steps']} steps")
@@ -36,9 +36,9 @@ def print_assessment(a, title: str = "") -> None:
         for f in d["flippers"]:
             table.add_row(f["name"], f"{f['angle_deg']:.2f}", str(f["in_contact"]), str(f["at_limit"]))
         console.print(table)
-    console.print(f"costs  G {c['G']:.4f} m   O {c['O']:.5f}   A {c['A']:.4f}   "
-                  f"(min tip-over angle {min(d['tipover_angles_deg'], default=float('nan')):.1f} deg, "
-                  f"{len(d['contacts'])} contacts, support polygon of {len(d['support_polygon'])})")
+    min_angle = math.degrees(min(a.tipover_angles, default=math.nan))
+    console.print(f"costs  G {a.G:.4f} m   O {a.O:.5f}   A {a.A:.4f}   (min tip-over angle {min_angle:.1f} deg, "
+                  f"{len(a.contacts)} contacts, support polygon of {len(a.support_polygon)})")
     console.print("time   " + "   ".join(f"{k} {v:.3f} ms" for k, v in t.items()))
 
 
