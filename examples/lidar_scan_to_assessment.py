@@ -21,7 +21,7 @@ import numpy as np
 import tracktrav
 from tracktrav.terrain.io import import_terrain
 from tracktrav.terrain.io.transforms import transform_from_file
-from tracktrav.viz.state import render_state
+from tracktrav.viz.render import render_png
 
 
 def main():
@@ -47,8 +47,8 @@ def main():
     best = int(np.nanargmin(np.where(batch.valid, batch.A, np.nan))) if batch.valid.any() else None
     if best is not None:
         x, y, yaw = states[best]
-        render_state(dem, robot, tracktrav.assess(dem, robot, x, y, yaw), args.png, title="talos on the MARV scan")
-        print(f"wrote {args.png}")
+        picture = render_png(dem, robot, tracktrav.assess(dem, robot, x, y, yaw), args.png)
+        print(f"wrote {picture.path} ({picture.backend})")
 
 
 if __name__ == "__main__":

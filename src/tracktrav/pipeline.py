@@ -103,7 +103,7 @@ def _assess_physics(terrain, robot, x, y, yaw, options) -> Assessment:
         flipper_in_contact=s.flipper_in_contact, flipper_at_limit=s.flipper_at_limit, contacts=s.contacts,
         support_polygon=stability.polygon, tipover_angles=stability.angles, com=s.com, G=float(G), O=O,
         A=float(stability.A), converged=s.converged, steps=s.steps, drift_modelled=True, timings=timings,
-        speed_history=s.speed_history)
+        speed_history=s.speed_history, stages=s.stages)
 
 
 def _physics_chunk(args):

@@ -49,6 +49,8 @@ class Assessment:
     drift_modelled : whether the method models drift (quasistatic: False, drift is 0 by construction).
     timings : milliseconds of each stage (stabilize, articulate, G, O, A, total).
     speed_history : ndarray (steps, 2) of the chassis's linear (m/s) and angular (rad/s) speed.
+    stages : snapshots of Algorithms 1 and 2 (`tracktrav.physics.Snapshot`, the paper's Fig. 4);
+        empty for the quasi-static method. Not part of the JSON.
     """
 
     method: str
@@ -81,6 +83,7 @@ class Assessment:
     drift_modelled: bool
     timings: dict[str, float] = field(default_factory=dict)
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    stages: tuple = ()
 
     def to_dict(self) -> dict:
         """The public JSON contract of `tracktrav assess --json` (add keys, never rename).

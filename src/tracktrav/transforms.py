@@ -43,6 +43,14 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
+def matrix_from_quat(q) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion (w, x, y, z), normalised first."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 def wrap_angle(a):
     """Angle(s) wrapped to (-pi, pi]."""
     return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2 * np.pi)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import typer
 
+from ..errors import InputError
 from ..robot import load_robot
 from ..terrain import Terrain
 
@@ -54,17 +55,19 @@ def register(app: typer.Typer) -> None:
         yaw: float = typer.Option(0.0, "--yaw", help="yaw of the prescribed state, degrees"),
         method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
         as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
-        png: Path = typer.Option(None, "--png", help="also write a picture of the state (3D, top view, Fig. 5 curve)"),
+        png: Path = typer.Option(None, "--png", help="also write a picture of the state (as `tracktrav render`)"),
     ):
         """Stable state and traversability costs of a robot at one state (x, y, yaw)."""
         from ..pipeline import assess
 
+        if png is not None and png.suffix.lower() != ".png":
+            raise InputError(f"--png {png} must be a .png file")
         dem, model = Terrain.load(terrain), load_robot(robot)
         result = assess(dem, model, x, y, math.radians(yaw), method=method)
         if png is not None:
-            from ..viz.state import render_state
+            from ..viz.render import render_png
 
-            render_state(dem, model, result, png)
+            render_png(dem, model, result, png)
         if as_json:
             typer.echo(json.dumps(result.to_dict()))
         else:

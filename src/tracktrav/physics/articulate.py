@@ -21,6 +21,7 @@ class ArticulationResult:
     in_contact: np.ndarray  # (n,) bool
     at_limit: np.ndarray    # (n,) bool
     iterations: int
+    angle_history: np.ndarray  # (iterations + 1, n) radians: the start angles, then each iteration's
 
 
 def flipper_collisions(scene: Scene, angles: np.ndarray) -> np.ndarray:
@@ -68,6 +69,7 @@ def _lower_flippers(scene: Scene, robot, tolerance: float | None) -> Articulatio
     at_limit = np.zeros(n, dtype=bool)
     free_below = np.full(n, np.nan)  # last angle known free of the terrain
     iterations = 0
+    history = [angles.copy()]
     while not stopped.all():
         iterations += 1
         hit = flipper_collisions(scene, angles)
@@ -83,6 +85,7 @@ def _lower_flippers(scene: Scene, robot, tolerance: float | None) -> Articulatio
                 angles[k] = upper[k]
             else:
                 stopped[k], at_limit[k] = True, True
+        history.append(angles.copy())
     if tolerance is not None:
         refine = in_contact & np.isfinite(free_below)
         lo, hi = free_below.copy(), angles.copy()
@@ -93,5 +96,7 @@ def _lower_flippers(scene: Scene, robot, tolerance: float | None) -> Articulatio
             hi = np.where(refine & hit, mid, hi)
             lo = np.where(refine & ~hit, mid, lo)
             refine &= (hi - lo) > tolerance
+            history.append(np.where(in_contact & np.isfinite(free_below), hi, angles))
         angles = np.where(in_contact & np.isfinite(free_below), hi, angles)
-    return ArticulationResult(angles, in_contact, at_limit, iterations)
+    history.append(angles)
+    return ArticulationResult(angles, in_contact, at_limit, iterations, np.array(history))

@@ -23,6 +23,7 @@ class SettleResult:
     converged: bool
     steps: int
     speed_history: np.ndarray  # (steps, 2): linear m/s, angular rad/s
+    qpos_history: np.ndarray   # (steps + 1, nq): the joint positions before the first step and after each
 
 
 _OUTLINE_CACHE: dict = {}
@@ -95,6 +96,9 @@ def settle(scene: Scene, options, state: dict) -> SettleResult:
     m, d = scene.model, scene.data
     v_adr = m.jnt_dofadr[0]
     history = np.empty((options.max_steps, 2))
+    # kept for the pictures of the paper's Fig. 4 (a copy of 13-odd numbers costs ~1 % of a step)
+    qpos_history = np.empty((options.max_steps + 1, m.nq))
+    qpos_history[0] = d.qpos
     calm = 0
     warnings_before = warning_counts(d)
     for step in range(options.max_steps):
@@ -104,7 +108,8 @@ def settle(scene: Scene, options, state: dict) -> SettleResult:
         linear = math.sqrt(v[:3] @ v[:3])
         angular = math.sqrt(v[3:] @ v[3:])
         history[step] = (linear, angular)
+        qpos_history[step + 1] = d.qpos
         calm = calm + 1 if (linear < options.linear_tolerance and angular < options.angular_tolerance) else 0
         if calm >= options.rest_steps:
-            return SettleResult(True, step + 1, history[:step + 1].copy())
-    return SettleResult(False, options.max_steps, history)
+            return SettleResult(True, step + 1, history[:step + 1].copy(), qpos_history[:step + 2].copy())
+    return SettleResult(False, options.max_steps, history, qpos_history)

@@ -11,10 +11,31 @@ import numpy as np
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
-from ..transforms import rpy_from_matrix, wrap_angle
+from ..transforms import matrix_from_quat, rpy_from_matrix, wrap_angle
 from .articulate import articulate
 from .scene import extract_patch, get_scene
 from .settle import overlay_height, plane_orientation, reset_robot, settle
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The robot's configuration at one moment of Algorithm 1 or 2 (world frame), for pictures.
+
+    ``step`` counts simulation steps (Algorithm 1) or flipper iterations (Algorithm 2); ``time``
+    is the simulated time, s (Algorithm 2 takes none).
+    """
+
+    label: str
+    step: int
+    time: float
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+    bogie_angles: np.ndarray
+    flipper_angles: np.ndarray
 
 
 @dataclass
@@ -42,6 +63,7 @@ class StableState:
     steps: int
     speed_history: np.ndarray
     timings: dict
+    stages: tuple[Snapshot, ...]  # the paper's Fig. 4: Algorithm 1 initial/intermediate/final, then Algorithm 2's
 
 
 _UNDERSIDE: dict = {}
@@ -89,6 +111,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         mask = np.array([b == body for b in bodies])
         bid = scene.body_ids[body]
         underside[mask] = points[mask] @ d.xmat[bid].reshape(3, 3).T + d.xpos[bid]
+    stages = _stages(scene, patch, settled, art, options.timestep)
     return StableState(
         x=float(position[0]), y=float(position[1]), z=float(position[2]), roll=roll, pitch=pitch, yaw=yaw_final,
         dx=float(position[0] - x), dy=float(position[1] - y), dyaw=float(wrap_angle(yaw_final - yaw)),
@@ -97,4 +120,30 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         contacts=patch.frame.to_world(contacts), com=patch.frame.to_world(d.subtree_com[chassis]),
         underside=patch.frame.to_world(underside), vicinity=patch.terrain,
         converged=settled.converged, steps=settled.steps, speed_history=settled.speed_history,
-        timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3})
+        timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3}, stages=stages)
+
+
+def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:
+    """Six snapshots like the paper's Fig. 4: Algorithm 1 at its start, half-way and at rest, then
+    Algorithm 2 from the chassis at rest, half-way in flipper travel, and at the result."""
+    a = scene.free_qpos
+
+    def snap(label, step, time, qpos, flippers):
+        position = patch.frame.to_world(qpos[a:a + 3])
+        roll, pitch, yaw = rpy_from_matrix(matrix_from_quat(qpos[a + 3:a + 7]))
+        return Snapshot(label, int(step), float(time), float(position[0]), float(position[1]), float(position[2]),
+                        roll, pitch, yaw, qpos[scene.bogie_qpos].copy(), np.asarray(flippers, dtype=float).copy())
+
+    q = settled.qpos_history
+    start = q[0, scene.flipper_qpos]
+    mid_step = len(q) // 2
+    rest = q[-1]
+    angles = art.angle_history
+    travel = np.abs(angles - angles[0]).sum(axis=1)
+    mid_iter = int(np.argmax(travel >= travel[-1] / 2))  # half-way in flipper travel, not in iterations
+    return (snap("Algorithm 1: initial", 0, 0.0, q[0], start),
+            snap("Algorithm 1: intermediate", mid_step, mid_step * timestep, q[mid_step], start),
+            snap("Algorithm 1: at rest", len(q) - 1, (len(q) - 1) * timestep, rest, start),
+            snap("Algorithm 2: chassis at rest", 0, 0.0, rest, angles[0]),
+            snap("Algorithm 2: intermediate", mid_iter, 0.0, rest, angles[mid_iter]),
+            snap("Algorithm 2: final", len(angles) - 1, 0.0, rest, angles[-1]))

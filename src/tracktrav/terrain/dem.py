@@ -153,6 +153,21 @@ class Terrain:
         return Terrain(self.heights[i0:i0 + n, j0:j0 + n], self.resolution,
                        (self.origin[0] + j0 * self.resolution, self.origin[1] + i0 * self.resolution))
 
+    def window(self, x, y, half_size) -> "Terrain":
+        """The cells within ``half_size`` metres (in x and y) of world (x, y), clipped by the map's
+        edges (unlike `crop`, which refuses a patch that does not fit); at least one cell."""
+        x = check_finite_float(x, "x")
+        y = check_finite_float(y, "y")
+        half = check_positive(half_size, "half_size")
+        rows, cols = self.shape
+        fx, fy = self._cell_coords(x, y)
+        j0 = int(np.clip(np.ceil(fx - half / self.resolution), 0, cols - 1))
+        j1 = int(np.clip(np.floor(fx + half / self.resolution), j0, cols - 1))
+        i0 = int(np.clip(np.ceil(fy - half / self.resolution), 0, rows - 1))
+        i1 = int(np.clip(np.floor(fy + half / self.resolution), i0, rows - 1))
+        return Terrain(self.heights[i0:i1 + 1, j0:j1 + 1], self.resolution,
+                       (self.origin[0] + j0 * self.resolution, self.origin[1] + i0 * self.resolution))
+
     def patch_window(self, x: float, y: float, half_size: float) -> tuple[int, int, int]:
         """(row, col, n) of the n x n window of cells centred on the cell nearest (x, y).
 

@@ -15,13 +15,11 @@ from ..terrain.dem import Terrain
 UNKNOWN_RGB = (0.78, 0.78, 0.80)
 
 
-def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg: float = 45.0,
-                  vertical_exaggeration: float = 1.0, cmap: str = "viridis") -> np.ndarray:
-    """RGB image of the DEM, shape (rows, cols, 3), float in [0, 1], row 0 at the lowest y.
+def height_colours(terrain: Terrain, *, cmap: str = "viridis", span: tuple[float, float] = (0.0, 1.0)) -> np.ndarray:
+    """RGB image of the DEM's heights, shape (rows, cols, 3), float in [0, 1], row 0 at the lowest y.
 
-    Heights are coloured by ``cmap`` over [min, max] and darkened by a hillshade lit from
-    ``azimuth_deg`` (clockwise from north = +y) at ``altitude_deg`` (flat ground keeps its colour
-    bar colour); unknown cells are grey.
+    Heights from the lowest to the highest known cell take the colours of ``cmap`` from ``span[0]``
+    to ``span[1]`` (a part of the colour map); unknown cells are grey.
     """
     colors = require("matplotlib.colors", "viz")
     cm = require("matplotlib", "viz").colormaps
@@ -29,14 +27,29 @@ def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg:
     known = np.isfinite(h)
     if not known.any():
         raise InputError("the terrain has no known cell to draw")
-    z = np.where(known, h, np.nanmin(h))
-    lo, hi = float(z[known].min()), float(z[known].max())
+    lo, hi = float(h[known].min()), float(h[known].max())
     norm = colors.Normalize(vmin=lo, vmax=hi if hi > lo else lo + 1e-9)
+    rgb = cm[cmap](span[0] + (span[1] - span[0]) * norm(np.where(known, h, lo)))[:, :, :3]
+    rgb[~known] = UNKNOWN_RGB
+    return rgb
+
+
+def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg: float = 45.0,
+                  vertical_exaggeration: float = 1.0, cmap: str = "viridis") -> np.ndarray:
+    """RGB image of the DEM, shape (rows, cols, 3), float in [0, 1], row 0 at the lowest y.
+
+    `height_colours` darkened by a hillshade lit from ``azimuth_deg`` (clockwise from north = +y)
+    at ``altitude_deg`` (flat ground keeps its colour bar colour); unknown cells are grey.
+    """
+    colors = require("matplotlib.colors", "viz")
+    h = terrain.heights
+    known = np.isfinite(h)
+    base = height_colours(terrain, cmap=cmap)
+    z = np.where(known, h, np.nanmin(h))
     light = colors.LightSource(azdeg=azimuth_deg, altdeg=altitude_deg)
     # LightSource assumes image row 0 at the top: flip so that north (+y) is up for the light
     shade = light.hillshade(z[::-1], vert_exag=vertical_exaggeration, dx=terrain.resolution,
                             dy=terrain.resolution)[::-1]
-    base = cm[cmap](norm(z))[:, :, :3]
     # darken by the shading but keep the hue, so colours still read against the colour bar
     rgb = base * (0.55 + 0.45 * shade[:, :, None]) / (0.55 + 0.45 * np.sin(np.radians(altitude_deg)))
     rgb[~known] = UNKNOWN_RGB

@@ -1,0 +1,71 @@
+"""`tracktrav render`: a picture of the stable state, the paper's Fig. 4 stages and Fig. 5 curves."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+
+from ..errors import InputError
+
+
+def _png(path: Path, what: str) -> Path:
+    if path.suffix.lower() != ".png":
+        raise InputError(f"{what} {path} must be a .png file")
+    if not path.parent.exists():
+        raise InputError(f"output folder {path.parent} does not exist")
+    return path
+
+
+def register(app: typer.Typer) -> None:
+    """Add the `render` command to ``app``."""
+
+    @app.command("render")
+    def render_command(
+        terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
+        robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
+        x: float = typer.Option(..., "--x", help="x of the prescribed state, m (world)"),
+        y: float = typer.Option(..., "--y", help="y of the prescribed state, m (world)"),
+        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the prescribed state, degrees"),
+        method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        output: Path = typer.Option(..., "-o", "--output", help="PNG to write"),
+        stages: bool = typer.Option(False, "--stages", help="draw the paper's Fig. 4 instead: Algorithm 1 and 2 "
+                                                             "snapshots (physics)"),
+        convergence: Path = typer.Option(None, "--convergence", help="also write the paper's Fig. 5 (speeds of "
+                                                                      "Algorithm 1 against time) to this PNG"),
+        azimuth: float = typer.Option(125.0, help="camera bearing from the robot's heading, degrees CCW "
+                                                  "(0 front, 90 left, 180 behind)"),
+        elevation: float = typer.Option(25.0, help="camera elevation above the horizon, degrees"),
+        width: int = typer.Option(None, help="pixels of the scene (default 960, 560 per panel with --stages)"),
+        height: int = typer.Option(None, help="pixels of the scene (default 640, 400 per panel with --stages)"),
+        zoom: float = typer.Option(1.0, help="> 1 brings the camera closer"),
+        backend: str = typer.Option("auto", help="auto (OpenGL when it starts, else matplotlib), opengl or matplotlib"),
+    ):
+        """Picture of the robot in its stable state: contacts, tip-over axes and normals, CoM, gravity, costs."""
+        from ..options import AssessOptions
+        from ..pipeline import assess
+        from ..robot import load_robot
+        from ..terrain import Terrain
+        from ..viz.render import View, render_png, stages_png
+
+        _png(output, "output")
+        if convergence is not None:
+            _png(convergence, "--convergence")
+        if (stages or convergence is not None) and method != "physics":
+            raise InputError("--stages and --convergence show Algorithm 1 and 2, which only --method physics runs")
+        default_size = (560, 400) if stages else (960, 640)
+        view = View(azimuth_deg=azimuth, elevation_deg=elevation, width=width or default_size[0],
+                    height=height or default_size[1], zoom=zoom)
+        dem, model = Terrain.load(terrain), load_robot(robot)
+        options = AssessOptions()
+        result = assess(dem, model, x, y, math.radians(yaw), method=method, options=options)
+        draw = stages_png if stages else render_png
+        picture = draw(dem, model, result, output, view=view, backend=backend)
+        if picture.fallback_reason:
+            typer.echo(f"note: {picture.fallback_reason}; drawn with matplotlib instead", err=True)
+        typer.echo(f"wrote {picture.path} ({picture.backend}, {picture.seconds:.2f} s)")
+        if convergence is not None:
+            from ..viz.convergence import convergence_png
+
+            typer.echo(f"wrote {convergence_png(result, convergence, options)}")
