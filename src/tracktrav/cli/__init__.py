@@ -17,6 +17,7 @@ from . import learn as _learn
 from . import maps as _maps
 from . import robot as _robot
 from . import terrain as _terrain
+from . import view as _view
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Stable state and traversability costs of articulated tracked robots on 3D terrain.")
@@ -25,6 +26,7 @@ app.add_typer(_robot.app, name="robot")
 _assess.register(app)
 _learn.register(app)
 _maps.register(app)
+_view.register(app)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,50 @@
+"""`tracktrav view`: an interactive 3D view of one assessed state, as one self-contained HTML file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+
+from ..errors import InputError
+
+
+def register(app: typer.Typer) -> None:
+    """Add the top-level view command to ``app``."""
+
+    @app.command("view")
+    def view_command(
+        terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
+        robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
+        x: float = typer.Option(..., "--x", help="x of the prescribed state, m (world)"),
+        y: float = typer.Option(..., "--y", help="y of the prescribed state, m (world)"),
+        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the prescribed state, degrees"),
+        method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        output: Path = typer.Option(..., "-o", "--output", help="HTML file to write (opens offline)"),
+        costmap: Path = typer.Option(None, "--costmap", help="cost map (.npz from `tracktrav map`) to colour the terrain"),
+        layer: str = typer.Option(None, "--layer", help="its layer: worst_C (default), worst_A, best_yaw, G, A, C, ..."),
+        yaw_index: int = typer.Option(None, "--yaw-index", help="yaw index of a per-yaw layer (G, O, A, C, ...)"),
+    ):
+        """Interactive 3D view of the robot's stable state at (x, y, yaw): one HTML file, no network needed."""
+        from ..maps import CostMap
+        from ..pipeline import assess
+        from ..robot import load_robot
+        from ..terrain import Terrain
+        from ..viz.viewer import layer_values, scene_html
+
+        if output.suffix.lower() != ".html":
+            raise InputError(f"output {output} must be an .html file, e.g. -o scene.html")
+        if not output.parent.is_dir():
+            raise InputError(f"output folder {output.parent} does not exist: create it or write elsewhere")
+        if costmap is None and (layer is not None or yaw_index is not None):
+            raise InputError("--layer and --yaw-index colour the terrain by a cost map: give --costmap MAP.npz too")
+        cm = None
+        if costmap is not None:
+            cm = CostMap.load(costmap)
+            layer = layer or "worst_C"
+            layer_values(cm, layer, yaw_index)  # a bad layer fails before the assessment
+        dem, model = Terrain.load(terrain), load_robot(robot)
+        result = assess(dem, model, x, y, math.radians(yaw), method=method)
+        path = scene_html(dem, model, result, output, costmap=cm, layer=layer or "worst_C", yaw_index=yaw_index)
+        typer.echo(f"wrote {path}")
