@@ -4,6 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
+# Debian packages: an OpenGL backend for MuJoCo's offscreen renderer (EGL, Mesa's software
+# rasteriser) and, for the tests, Chromium to open the interactive viewer. Installed when missing
+# and possible; without them the pictures fall back to matplotlib and the browser test skips.
+GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
+TEST_PACKAGES := $(GL_PACKAGES) chromium fonts-dejavu-core
+
 .PHONY: demo test bench clean
 
 $(BIN)/python:
@@ -15,12 +21,15 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 demo: $(STAMP)
+	@bash tools/system-packages.sh $(GL_PACKAGES)
 	$(BIN)/tracktrav demo
 
 test: $(STAMP)
+	@bash tools/system-packages.sh $(TEST_PACKAGES)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
+	@bash tools/system-packages.sh $(GL_PACKAGES)
 	$(BIN)/python bench/run_all.py
 
 clean:

@@ -39,10 +39,12 @@ def test_assess_table_and_picture(capsys, dem, tmp_path):
 
 
 def test_demo_prints_a_table(capsys):
-    code, out, _ = run(capsys, "demo")
+    code, out, _ = run(capsys, "demo", "--no-pictures")
     assert code == 0
-    for name in ("flat plane", "15 deg slope up", "15 deg slope across", "rough 5 cm", "stairs"):
+    for name in ("flat plane", "20 deg slope, uphill", "20 deg slope, across", "20 cm step, astride", "rough 5 cm",
+                 "stairs"):
         assert name in out
+    assert "pictures in" not in out
 
 
 def test_robot_show_and_export(capsys, tmp_path):

@@ -15,6 +15,7 @@ from ..errors import TracktravError
 from . import assess as _assess
 from . import learn as _learn
 from . import maps as _maps
+from . import render as _render
 from . import robot as _robot
 from . import terrain as _terrain
 from . import view as _view
@@ -26,6 +27,7 @@ app.add_typer(_robot.app, name="robot")
 _assess.register(app)
 _learn.register(app)
 _maps.register(app)
+_render.register(app)
 _view.register(app)
 
 

@@ -77,30 +77,68 @@ def register(app: typer.Typer) -> None:
     def demo_command(
         robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
         method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        output: Path = typer.Option(Path("demo_output"), "-o", "--output",
+                                    help="folder for the pictures (made if missing)"),
+        pictures: bool = typer.Option(True, "--pictures/--no-pictures", help="write the gallery of pictures"),
+        backend: str = typer.Option("auto", help="pictures: auto, opengl or matplotlib"),
     ):
-        """Run the main job on built-in terrains (plane, slope, rough patch, stairs) and print a table."""
+        """Run the main job on built-in terrains (slopes, a step, stairs, rough ground), print a table
+        and write a gallery of pictures like the paper's Fig. 10."""
+        import time
+
         from rich.table import Table
 
         from ..pipeline import assess
         from ..terrain import generators
 
         model = load_robot(robot)
-        scenes = [
-            ("flat plane", generators.plane(4.0, 0.05), 0.0),
-            ("15 deg slope up", generators.plane(4.0, 0.05, slope=math.radians(15)), 0.0),
-            ("15 deg slope across", generators.plane(4.0, 0.05, slope=math.radians(15)), 90.0),
-            ("rough 5 cm", generators.rough(4.0, 0.05, roughness=0.05, correlation_length=0.2, rng=7), 30.0),
-            ("stairs 17/29 cm", generators.stairs(4.0, 0.05, rise=0.17, run=0.29, count=5, start=0.3), 0.0),
-        ]
+        if pictures and output.exists() and not output.is_dir():
+            raise InputError(f"--output {output} is a file: give a folder for the pictures")
         table = Table("terrain", "yaw deg", "z m", "roll deg", "pitch deg", "flippers deg", "G m", "O", "A",
                       "steps", "ms", title=f"{model.name} ({method})")
-        for name, terrain, yaw in scenes:
-            a = assess(terrain, model, 0.0, 0.0, math.radians(yaw), method=method)
+        entries = []
+        for name, terrain, x, yaw in demo_scenes(generators):
+            a = assess(terrain, model, x, 0.0, math.radians(yaw), method=method)
             flips = " ".join(f"{math.degrees(v):.0f}{'' if c else ('L' if lim else '?')}"
                              for v, c, lim in zip(a.flipper_angles, a.flipper_in_contact, a.flipper_at_limit))
             table.add_row(name, f"{yaw:.0f}", f"{a.z:.3f}", f"{math.degrees(a.roll):.2f}",
                           f"{math.degrees(a.pitch):.2f}", flips, f"{a.G:.3f}", f"{a.O:.4f}", f"{a.A:.3f}",
                           f"{a.steps}{'' if a.converged else '!'}", f"{a.timings['total']:.1f}")
+            entries.append((name, terrain, a))
         console = _console()
         console.print(table)
         console.print("flippers: L = stopped at its joint limit without contact; steps: '!' = not converged")
+        if not pictures:
+            return
+        from ..viz.convergence import convergence_png
+        from ..viz.gallery import GalleryEntry, write_gallery
+        from ..viz.render import stages_png
+
+        output.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        paths, used = write_gallery([GalleryEntry(n, t, a) for n, t, a in entries], model, output, backend=backend)
+        if method == "physics":
+            name, terrain, a = next(e for e in entries if e[0].startswith("stairs"))
+            paths.append(stages_png(terrain, model, a, output / "stairs_stages.png", backend=backend).path)
+            name, terrain, a = next(e for e in entries if e[0].endswith("astride"))
+            paths.append(convergence_png(a, output / "step_astride_convergence.png"))
+        console.print(f"{len(paths)} pictures in {output}/ ({used}, {time.perf_counter() - start:.1f} s):")
+        for path in paths:
+            console.print(f"  {path}")
+
+
+def demo_scenes(generators):
+    """The demo's built-in scenes: (title, terrain, x of the state, yaw in degrees), y = 0."""
+    slope = generators.plane(4.0, 0.05, slope=math.radians(20))
+    step = generators.step(4.0, 0.05, height=0.2, position=0.0)
+    return [
+        ("flat plane", generators.plane(4.0, 0.05), 0.0, 0.0),
+        ("20 deg slope, uphill", slope, 0.0, 0.0),
+        ("20 deg slope, diagonal", slope, 0.0, 45.0),
+        ("20 deg slope, across", slope, 0.0, 90.0),
+        ("20 cm step, flippers on it", step, -0.45, 0.0),
+        ("20 cm step, astride", step, -0.05, 0.0),
+        ("20 cm step, at 30 deg", step, -0.25, 30.0),
+        ("rough 5 cm", generators.rough(4.0, 0.05, roughness=0.05, correlation_length=0.2, rng=7), 0.0, 30.0),
+        ("stairs 17/29 cm", generators.stairs(4.0, 0.05, rise=0.17, run=0.29, count=5, start=0.3), 0.0, 0.0),
+    ]

@@ -78,7 +78,7 @@ def map_command(
         try:
             from ..viz.maps import costmap_pngs
 
-            for p in costmap_pngs(cm, output.with_suffix("")):
+            for p in costmap_pngs(cm, output.with_suffix(""), terrain=t):
                 typer.echo(f"wrote {p}")
         except MissingExtraError as exc:
             _note(f"PNG heat maps skipped: {exc}")

@@ -28,7 +28,7 @@ from .overlays import Overlays
 from .relief import height_colours
 
 # see-through, so that the contacts and the centre of mass inside show
-CHASSIS_RGBA = (0.35, 0.50, 0.78, 0.4)
+CHASSIS_RGBA = (0.22, 0.42, 0.88, 0.45)
 TRACK_RGBA = (0.22, 0.22, 0.25, 0.5)
 FLIPPER_RGBA = (0.55, 0.58, 0.66, 0.5)
 MARK_EMISSION = 0.5  # the marks keep their colour in shadow and behind the see-through shapes

@@ -1,4 +1,4 @@
-"""Pictures of cost maps (a heat map per layer) and of candidate arcs over the shaded terrain.
+"""Pictures of cost maps (a heat map per layer) and of candidate arcs over the terrain's shaded relief.
 
 Uses matplotlib's object API with the Agg canvas (no pyplot, no global backend state).
 """
@@ -29,7 +29,8 @@ def _figure(size=(7.0, 6.0)):
     return fig
 
 
-def _label(name: str) -> str:
+def layer_label(name: str) -> str:
+    """The colour-bar title of a cost-map layer, with its units."""
     if name.startswith("worst_"):
         return f"worst over yaw of {COST_LABELS.get(name[6:], name[6:])}"
     if name == "best_yaw":
@@ -39,79 +40,89 @@ def _label(name: str) -> str:
     return COST_LABELS.get(name, name)
 
 
-def costmap_png(costmap, name: str, path, *, yaw_index: int | None = None, title: str | None = None) -> Path:
-    """Write a heat map of one layer of ``costmap`` to ``path`` (PNG).
+INVALID_RGBA = (0.45, 0.45, 0.48, 0.9)
+
+
+def _extent(origin, resolution, shape):
+    rows, cols = shape
+    r = resolution
+    return (origin[0] - r / 2, origin[0] + (cols - 0.5) * r, origin[1] - r / 2, origin[1] + (rows - 0.5) * r)
+
+
+def costmap_png(costmap, name: str, path, *, terrain=None, yaw_index: int | None = None,
+                title: str | None = None) -> Path:
+    """Write a heat map of one layer of ``costmap`` to ``path`` (PNG), over the terrain's relief.
 
     Parameters
     ----------
     costmap : `CostMap`.
     name : a summary (``"worst_A"``, ``"best_yaw"``, ...) or a per-yaw layer (``"G"``, then
-        ``yaw_index`` picks the yaw).
+        ``yaw_index`` picks the yaw, drawn as an arrow in the corner).
     path : PNG file to write.
+    terrain : the `Terrain` the map was made on: its grey shaded relief is drawn under the heat map
+        (None: the heat map alone).
+
+    Cells with no valid state are drawn in dark grey; the colour bar is in the cost's units.
     """
     import matplotlib
 
+    from .relief import grey_relief
+
     values = np.asarray(costmap[name], dtype=float)
-    label = _label(name)
+    label = layer_label(name)
+    yaw = None
     if values.ndim == 3:
-        if yaw_index is None:
+        if yaw_index is None or not 0 <= yaw_index < costmap.n_yaw:
             raise InputError(f"layer {name} has one map per yaw: give yaw_index in [0, {costmap.n_yaw - 1}]")
         values = values[yaw_index]
-        label = f"{label} at yaw {np.degrees(costmap.yaws[yaw_index]):g} deg"
+        yaw = float(costmap.yaws[yaw_index])
+        label = f"{label} at yaw {np.degrees(yaw):g} deg"
     cmap = "viridis"
     vmin = vmax = None
     if name == "best_yaw":
         values, cmap, vmin, vmax = np.degrees(values), "twilight", 0.0, 360.0
     elif name.endswith("A") or name.endswith("C"):
         cmap = "magma"
-    cmap = matplotlib.colormaps[cmap].with_extremes(bad="0.75")
-    rows, cols = costmap.shape
-    r = costmap.resolution
-    extent = (costmap.origin[0] - r / 2, costmap.origin[0] + (cols - 0.5) * r,
-              costmap.origin[1] - r / 2, costmap.origin[1] + (rows - 0.5) * r)
     fig = _figure()
     ax = fig.add_subplot()
-    image = ax.imshow(np.ma.masked_invalid(values), origin="lower", extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
-                      interpolation="nearest")
+    if terrain is not None:
+        ax.imshow(grey_relief(terrain), origin="lower", extent=_extent(terrain.origin, terrain.resolution,
+                                                                         terrain.shape), interpolation="nearest")
+    extent = _extent(costmap.origin, costmap.resolution, costmap.shape)
+    invalid = ~np.isfinite(values)
+    grey = np.zeros(values.shape + (4,))
+    grey[invalid] = INVALID_RGBA
+    ax.imshow(grey, origin="lower", extent=extent, interpolation="nearest")
+    image = ax.imshow(np.ma.masked_invalid(values), origin="lower", extent=extent, cmap=matplotlib.colormaps[cmap],
+                      vmin=vmin, vmax=vmax, interpolation="nearest", alpha=0.8 if terrain is not None else 1.0)
     fig.colorbar(image, ax=ax, label=label, shrink=0.85)
+    if yaw is not None:
+        # the heading of this layer, in the lower-left corner
+        x0, x1, y0, y1 = extent
+        length = 0.08 * min(x1 - x0, y1 - y0)
+        cx, cy = x0 + 1.5 * length, y0 + 1.5 * length
+        ax.annotate("", xy=(cx + length * np.cos(yaw), cy + length * np.sin(yaw)), xytext=(cx, cy),
+                    arrowprops=dict(arrowstyle="-|>", color="white", lw=2.5))
+        ax.annotate("", xy=(cx + length * np.cos(yaw), cy + length * np.sin(yaw)), xytext=(cx, cy),
+                    arrowprops=dict(arrowstyle="-|>", color="black", lw=1.2))
+    if terrain is not None:
+        x_min, x_max, y_min, y_max = terrain.bounds
+        ax.set_xlim(x_min, x_max)
+        ax.set_ylim(y_min, y_max)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal")
-    ax.set_title(title or f"{costmap.robot}, {costmap.method}, {costmap.n_yaw} yaws, grey: invalid or no fit",
+    ax.set_title(title or f"{costmap.robot}, {costmap.method}, {costmap.n_yaw} yaws; dark grey: no valid state",
                  fontsize=9)
     fig.savefig(path)
     return Path(path)
 
 
-def costmap_pngs(costmap, stem) -> list[Path]:
+def costmap_pngs(costmap, stem, terrain=None) -> list[Path]:
     """One heat map per cost, worst over yaw: ``<stem>_G.png``, ``<stem>_O.png``, ``<stem>_A.png``."""
     stem = Path(stem)
-    return [costmap_png(costmap, f"worst_{c}", stem.with_name(f"{stem.name}_{c}.png")) for c in ("G", "O", "A")]
-
-
-def shaded_heights(terrain, light_azimuth: float = np.radians(135), light_altitude: float = np.radians(45)):
-    """RGB image (rows, cols, 3) of the terrain: heights coloured, Lambert-shaded; unknown cells pink.
-
-    Row 0 is y_min (draw with ``origin="lower"``). The light comes from ``light_azimuth`` (radians,
-    counter-clockwise from +x; default from the north-west) at ``light_altitude`` above the horizon.
-    """
-    import matplotlib
-    from matplotlib.colors import Normalize
-
-    h = np.asarray(terrain.heights, dtype=float)
-    known = np.isfinite(h)
-    filled = np.where(known, h, np.nanmean(h))
-    gy, gx = np.gradient(filled, terrain.resolution)
-    n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
-    n /= np.linalg.norm(n, axis=-1, keepdims=True)
-    light = np.array([np.cos(light_altitude) * np.cos(light_azimuth), np.cos(light_altitude) * np.sin(light_azimuth),
-                      np.sin(light_altitude)])
-    intensity = np.clip(n @ light, 0.0, 1.0)
-    lo, hi = float(filled.min()), float(filled.max())
-    colours = matplotlib.colormaps["gist_earth"](Normalize(lo - 0.25 * (hi - lo + 1e-9), hi + 0.1 * (hi - lo))(filled))
-    rgb = colours[..., :3] * (0.35 + 0.65 * intensity)[..., None]
-    rgb[~known] = (0.95, 0.8, 0.8)
-    return rgb
+    return [costmap_png(costmap, f"worst_{c}", stem.with_name(f"{stem.name}_{c}.png"), terrain=terrain)
+            for c in ("G", "O", "A")]
 
 
 def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -> Path:
@@ -130,6 +141,8 @@ def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
 
+    from .relief import grey_relief
+
     if cost not in ("C", "G", "O", "A"):
         raise InputError(f"cost must be one of C, G, O, A, got {cost!r}")
     values = getattr(fan, cost)
@@ -140,9 +153,8 @@ def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -
     pad = 0.6
     view = (max(x_min, pts[:, 0].min() - pad), min(x_max, pts[:, 0].max() + pad),
             max(y_min, pts[:, 1].min() - pad), min(y_max, pts[:, 1].max() + pad))
-    r = terrain.resolution
-    extent = (x_min - r / 2, x_max + r / 2, y_min - r / 2, y_max + r / 2)
-    ax.imshow(shaded_heights(terrain), origin="lower", extent=extent, interpolation="nearest")
+    ax.imshow(grey_relief(terrain), origin="lower", extent=_extent(terrain.origin, terrain.resolution, terrain.shape),
+              interpolation="nearest")
     finite = values[np.isfinite(values)]
     vmax = max(1.0, float(finite.max())) if cost in ("A", "C") and finite.size else (
         float(finite.max()) if finite.size and finite.max() > 0 else 1.0)

@@ -35,7 +35,8 @@ def height_colours(terrain: Terrain, *, cmap: str = "viridis", span: tuple[float
 
 
 def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg: float = 45.0,
-                  vertical_exaggeration: float = 1.0, cmap: str = "viridis") -> np.ndarray:
+                  vertical_exaggeration: float = 1.0, cmap: str = "viridis",
+                  span: tuple[float, float] = (0.0, 1.0)) -> np.ndarray:
     """RGB image of the DEM, shape (rows, cols, 3), float in [0, 1], row 0 at the lowest y.
 
     `height_colours` darkened by a hillshade lit from ``azimuth_deg`` (clockwise from north = +y)
@@ -44,7 +45,7 @@ def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg:
     colors = require("matplotlib.colors", "viz")
     h = terrain.heights
     known = np.isfinite(h)
-    base = height_colours(terrain, cmap=cmap)
+    base = height_colours(terrain, cmap=cmap, span=span)
     z = np.where(known, h, np.nanmin(h))
     light = colors.LightSource(azdeg=azimuth_deg, altdeg=altitude_deg)
     # LightSource assumes image row 0 at the top: flip so that north (+y) is up for the light
@@ -54,6 +55,12 @@ def shaded_relief(terrain: Terrain, *, azimuth_deg: float = 315.0, altitude_deg:
     rgb = base * (0.55 + 0.45 * shade[:, :, None]) / (0.55 + 0.45 * np.sin(np.radians(altitude_deg)))
     rgb[~known] = UNKNOWN_RGB
     return np.clip(rgb, 0.0, 1.0)
+
+
+def grey_relief(terrain: Terrain) -> np.ndarray:
+    """A light grey shaded relief (rows, cols, 3) to draw coloured layers over: heights in greys,
+    the shape of the ground in the shading."""
+    return shaded_relief(terrain, cmap="Greys", span=(0.08, 0.42))
 
 
 def save_relief_png(terrain: Terrain, path, *, title: str | None = None, dpi: int = 120,

@@ -123,7 +123,7 @@ def _overlays(terrain, robot, assessment):
     return state_overlays(assessment, robot.reach, ground)
 
 
-def _fonts(size: int):
+def fonts(size: int):
     """DejaVu Sans (shipped with matplotlib) at ``size`` px, regular and bold."""
     from matplotlib import font_manager
     from PIL import ImageFont
@@ -153,35 +153,63 @@ def caption_lines(robot, a) -> tuple[str, ...]:
     return tuple(lines)
 
 
+def _wrap(draw, text: str, font, width: int) -> list[str]:
+    """``text`` broken at spaces into lines no wider than ``width`` pixels."""
+    lines, line = [], ""
+    for word in text.split(" "):
+        trial = f"{line} {word}" if line else word
+        if line and draw.textlength(trial, font=font) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = trial
+    return lines + [line]
+
+
 def _with_caption(image: np.ndarray, lines, legend: bool) -> np.ndarray:
-    """``image`` with a caption band below: text lines, then the colour legend of the marks."""
+    """``image`` with a caption band below: text lines (wrapped to the width), then the colour
+    legend of the marks."""
     from PIL import Image, ImageDraw
 
     width = image.shape[1]
     size = max(11, min(17, width // 60))
-    regular, bold = _fonts(size)
+    regular, bold = fonts(size)
     line_h = int(size * 1.45)
-    band = Image.new("RGB", (width, line_h * (len(lines) + (1 if legend else 0)) + size // 2), CAPTION_RGB)
+    margin = size // 2
+    measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    rows = []  # (text, font) of each printed line, or (None, items) of a legend line
+    for k, text in enumerate(lines):
+        font = bold if k == 0 else regular
+        rows += [(part, font) for part in _wrap(measure, text, font, width - 2 * margin)]
+    if legend:
+        items, x = [], margin
+        for label, rgba in LEGEND:
+            item_w = int(size * 1.1 + measure.textlength(label, font=regular)) + size
+            if items and x + item_w > width:
+                rows.append((None, items))
+                items, x = [], margin
+            items.append((x, label, rgba))
+            x += item_w
+        rows.append((None, items))
+    band = Image.new("RGB", (width, line_h * len(rows) + size // 2), CAPTION_RGB)
     draw = ImageDraw.Draw(band)
     y = size // 4
-    for k, text in enumerate(lines):
-        draw.text((size // 2, y), text, fill=(20, 20, 20), font=bold if k == 0 else regular)
+    for text, what in rows:
+        if text is not None:
+            draw.text((margin, y), text, fill=(20, 20, 20), font=what)
+        else:
+            for x, label, rgba in what:
+                colour = tuple(int(255 * c) for c in rgba[:3])
+                draw.ellipse((x, y + size * 0.2, x + size * 0.8, y + size), fill=colour, outline=(40, 40, 40))
+                draw.text((x + int(size * 1.1), y), label, fill=(40, 40, 40), font=regular)
         y += line_h
-    if legend:
-        x = size // 2
-        for label, rgba in LEGEND:
-            colour = tuple(int(255 * c) for c in rgba[:3])
-            draw.ellipse((x, y + size * 0.2, x + size * 0.8, y + size), fill=colour, outline=(40, 40, 40))
-            x += int(size * 1.1)
-            draw.text((x, y), label, fill=(40, 40, 40), font=regular)
-            x += int(draw.textlength(label, font=regular)) + size
     out = Image.new("RGB", (width, image.shape[0] + band.height))
     out.paste(Image.fromarray(image), (0, 0))
     out.paste(band, (0, image.shape[0]))
     return np.asarray(out)
 
 
-def _save(image: np.ndarray, path) -> Path:
+def save_png(image: np.ndarray, path) -> Path:
     from PIL import Image
 
     path = Path(path)
@@ -220,7 +248,7 @@ def render_png(terrain, robot, assessment, path, *, view: View = View(), backend
     """
     t0 = time.perf_counter()
     image, used, reason = state_image(terrain, robot, assessment, view=view, backend=backend, caption=caption)
-    return Picture(_save(image, path), used, time.perf_counter() - t0, reason)
+    return Picture(save_png(image, path), used, time.perf_counter() - t0, reason)
 
 
 def stages_png(terrain, robot, assessment, path, *, view: View = View(width=560, height=400),
@@ -242,7 +270,7 @@ def stages_png(terrain, robot, assessment, path, *, view: View = View(width=560,
     finally:
         renderer.close()
     size = max(11, min(16, view.width // 40))
-    regular, bold = _fonts(size)
+    regular, bold = fonts(size)
     label_h = int(size * 4.2)
     w, h = view.width, view.height
     grid = Image.new("RGB", (3 * w, 2 * (h + label_h)), CAPTION_RGB)
@@ -262,4 +290,4 @@ def stages_png(terrain, robot, assessment, path, *, view: View = View(width=560,
             draw.text((x0 + size // 2, y0 + size // 4 + int(size * 2.6)), f"flippers {flips}", fill=(50, 50, 50),
                       font=regular)
     image = _with_caption(np.asarray(grid), caption_lines(robot, assessment), legend=True)
-    return Picture(_save(image, path), renderer.backend, time.perf_counter() - t0, renderer.fallback_reason)
+    return Picture(save_png(image, path), renderer.backend, time.perf_counter() - t0, renderer.fallback_reason)

@@ -15,7 +15,7 @@ from ..errors import InputError, require
 from ..maps.scoring import combined_cost
 from ..robot.geometry import collision_primitives
 from ..terrain.dem import Terrain
-from .maps import _label
+from .maps import layer_label
 from .state import robot_polygons
 
 #: most surface samples per side; finer DEMs are decimated for the browser
@@ -69,7 +69,7 @@ def layer_values(costmap, layer: str, yaw_index: int | None = None) -> tuple[np.
         values = combined_cost(costmap["G"], costmap["O"], costmap["A"], costmap.cost_scales)
     else:
         values = np.asarray(costmap[layer], dtype=float)
-    label = _label(layer)
+    label = layer_label(layer)
     if values.ndim == 3:
         if yaw_index is None or not 0 <= int(yaw_index) < costmap.n_yaw:
             raise InputError(f"layer {layer} has one map per yaw: give a yaw index in [0, {costmap.n_yaw - 1}], "
