@@ -125,14 +125,16 @@ def test_marks_are_the_assessment(scene):
     np.testing.assert_allclose(np.column_stack([contacts.x, contacts.y, contacts.z]), a.contacts)
     assert len(a.contacts) > 0
     poly = t["support polygon"][0]
-    loop = np.column_stack([poly.x, poly.y, poly.z])
-    np.testing.assert_allclose(loop, np.vstack([a.support_polygon, a.support_polygon[:1]]))
+    edges = np.column_stack([np.asarray(v, dtype=float) for v in (poly.x, poly.y, poly.z)]).reshape(-1, 3, 3)
+    np.testing.assert_allclose(edges[:, 0], a.support_polygon)  # each tip-over axis, start to end
+    np.testing.assert_allclose(edges[:, 1], np.roll(a.support_polygon, -1, axis=0))
     com = t["centre of mass"][0]
     np.testing.assert_allclose([com.x[0], com.y[0], com.z[0]], a.com)
     gravity = t["gravity"][0]
     np.testing.assert_allclose([gravity.x, gravity.y], [[a.com[0]] * 2, [a.com[1]] * 2])
-    assert gravity.z[0] == pytest.approx(a.com[2]) and 0.0 < gravity.z[0] - gravity.z[1] <= 0.3
-    assert gravity.z[1] > terrain.height_at(a.com[0], a.com[1])  # the arrow stops above the ground
+    # the line of gravity from the centre of mass down to the ground under it
+    assert gravity.z[0] == pytest.approx(a.com[2])
+    assert gravity.z[1] == pytest.approx(float(terrain.height_at(a.com[0], a.com[1])))
 
 
 def test_axis_normals_are_perpendiculars_from_each_axis_to_the_centre_of_mass(scene):

@@ -15,13 +15,13 @@ from ..errors import InputError, require
 from ..maps.scoring import combined_cost
 from ..robot.geometry import collision_primitives
 from ..terrain.dem import Terrain
+from .glrender import CHASSIS_RGBA, FLIPPER_RGBA, TRACK_RGBA
 from .maps import layer_label
+from .overlays import AXIS_RGBA, COM_RGBA, CONTACT_RGBA, GRAVITY_RGBA, NORMAL_RGBA, state_overlays
 from .state import robot_polygons
 
 #: most surface samples per side; finer DEMs are decimated for the browser
 MAX_SIDE = 250
-#: longest drawn gravity vector, metres (it stops above the ground under the centre of mass)
-GRAVITY_LENGTH = 0.3
 #: height of the draped cost-map layer above the terrain, metres (avoids z-fighting)
 DRAPE_LIFT = 0.004
 #: cost-map layers in radians, drawn in degrees
@@ -29,17 +29,13 @@ _ANGLE_LAYERS = ("roll", "pitch", "best_yaw")
 
 
 def _patch(terrain: Terrain, x: float, y: float, half: float) -> Terrain:
-    """The cells within ``half`` metres of (x, y), clipped by the map (never raises at an edge)."""
-    rows, cols = terrain.shape
-    r = terrain.resolution
-    j0, j1 = (int(np.clip(np.rint((v - terrain.origin[0]) / r), 0, cols - 1)) for v in (x - half, x + half))
-    i0, i1 = (int(np.clip(np.rint((v - terrain.origin[1]) / r), 0, rows - 1)) for v in (y - half, y + half))
-    if j1 - j0 < 1 or i1 - i0 < 1 or not np.isfinite(terrain.heights[i0:i1 + 1, j0:j1 + 1]).any():
+    """The cells within ``half`` metres of (x, y), clipped by the map, decimated to `MAX_SIDE`."""
+    patch = terrain.window(x, y, half)
+    if min(patch.shape) < 2 or not np.isfinite(patch.heights).any():
         raise InputError(f"pose (x={x:.3f}, y={y:.3f}) is off the terrain or over unknown cells only: "
                          f"the terrain spans x, y in {tuple(round(b, 3) for b in terrain.bounds)}")
-    step = max(1, int(np.ceil(max(i1 - i0, j1 - j0) / MAX_SIDE)))
-    heights = terrain.heights[i0:i1 + 1:step, j0:j1 + 1:step]
-    return Terrain(heights, r * step, (terrain.origin[0] + j0 * r, terrain.origin[1] + i0 * r))
+    step = max(1, int(np.ceil(max(patch.shape) / MAX_SIDE)))
+    return Terrain(patch.heights[::step, ::step], patch.resolution * step, patch.origin)
 
 
 def layer_values(costmap, layer: str, yaw_index: int | None = None) -> tuple[np.ndarray, str]:
@@ -98,30 +94,24 @@ def _mesh(faces: list[np.ndarray]) -> dict:
 
 
 def _shape_style(name: str, flippers: set[str]) -> dict:
-    """Colour and opacity of a collision shape: the chassis see-through, so the centre of mass shows."""
+    """Colour and opacity of a collision shape, as in the rendered pictures (the chassis see-through,
+    so the centre of mass shows)."""
     if name in flippers:
-        return dict(color="#e08a1e")
+        return dict(color=_css(FLIPPER_RGBA))
     if "_belt" in name or "_wheel_" in name:
-        return dict(color="#3b3b3b")
-    return dict(color="#4a6fb5", opacity=0.45)
+        return dict(color=_css(TRACK_RGBA))
+    return dict(color=_css(CHASSIS_RGBA), opacity=0.45)
 
 
-def _axis_normals(polygon: np.ndarray, com: np.ndarray) -> np.ndarray:
-    """Segments (foot, com, NaN) per tip-over axis, (3 M, 3): the perpendicular from each axis to ``com``."""
-    if len(polygon) < 2:
+def _css(rgba) -> str:
+    return "rgb({:.0f}, {:.0f}, {:.0f})".format(*(255 * c for c in rgba[:3]))
+
+
+def _lines(segments) -> np.ndarray:
+    """Polyline (3 S, 3) of segments: start, end, NaN gap, for one Scatter3d trace."""
+    if not segments:
         return np.zeros((0, 3))
-    p = polygon
-    e = np.roll(polygon, -1, axis=0) - p
-    t = np.einsum("ij,ij->i", com - p, e) / np.maximum(np.einsum("ij,ij->i", e, e), 1e-12)
-    feet = p + t[:, None] * e
-    gap = np.full_like(feet, np.nan)
-    return np.stack([feet, np.broadcast_to(com, feet.shape), gap], axis=1).reshape(-1, 3)
-
-
-def _gravity_length(terrain: Terrain, com: np.ndarray) -> float:
-    """Length of the drawn gravity vector, metres: `GRAVITY_LENGTH`, shortened to stay above the ground."""
-    clearance = float(com[2] - terrain.height_at(com[0], com[1]))
-    return GRAVITY_LENGTH if not clearance > 0 else min(GRAVITY_LENGTH, 0.8 * clearance)
+    return np.vstack([np.stack([s.start, s.end, np.full(3, np.nan)]) for s in segments])
 
 
 def scene_figure(terrain, robot, assessment, *, costmap=None, layer: str = "worst_C", yaw_index: int | None = None,
@@ -185,27 +175,29 @@ def scene_figure(terrain, robot, assessment, *, costmap=None, layer: str = "wors
                                 flatshading=True, showlegend=True, legendgroup="robot", hoverinfo="name",
                                 lighting=dict(ambient=0.55, diffuse=0.8, specular=0.2)))
 
-    contacts = np.asarray(a.contacts, dtype=float).reshape(-1, 3)
-    polygon = np.asarray(a.support_polygon, dtype=float).reshape(-1, 3)
+    # the same marks, in the same colours, as the rendered pictures (`overlays`)
+    marks = state_overlays(a, robot.reach, float(terrain.height_at(a.com[0], a.com[1])))
+    contacts = np.array([m.centre for m in marks.spheres if m.rgba == CONTACT_RGBA]).reshape(-1, 3)
     com = np.asarray(a.com, dtype=float).reshape(3)
-    loop = np.vstack([polygon, polygon[:1]])
-    normals = _axis_normals(polygon, com)
-    length = _gravity_length(terrain, com)
-    tip = com - [0.0, 0.0, length]
+    axes = _lines([m for m in marks.segments if m.rgba == AXIS_RGBA])
+    normals = _lines([m for m in marks.segments if m.rgba == NORMAL_RGBA])
+    gravity = next(m for m in marks.segments if m.arrow)
+    down = gravity.end - gravity.start
     traces += [
         go.Scatter3d(x=contacts[:, 0], y=contacts[:, 1], z=contacts[:, 2], mode="markers", name="contacts",
-                     marker=dict(size=5, color="red", line=dict(color="darkred", width=1))),
-        go.Scatter3d(x=loop[:, 0], y=loop[:, 1], z=loop[:, 2], mode="lines+markers", name="support polygon",
-                     line=dict(color="darkred", width=5), marker=dict(size=2, color="darkred")),
+                     marker=dict(size=5, color=_css(CONTACT_RGBA), line=dict(color="darkred", width=1))),
+        go.Scatter3d(x=axes[:, 0], y=axes[:, 1], z=axes[:, 2], mode="lines", name="support polygon",
+                     line=dict(color=_css(AXIS_RGBA), width=6), connectgaps=False),
         go.Scatter3d(x=normals[:, 0], y=normals[:, 1], z=normals[:, 2], mode="lines", name="tip-over axis normals",
-                     line=dict(color="magenta", width=3, dash="dash"), connectgaps=False),
+                     line=dict(color=_css(NORMAL_RGBA), width=4), connectgaps=False),
         go.Scatter3d(x=[com[0]], y=[com[1]], z=[com[2]], mode="markers", name="centre of mass",
-                     marker=dict(size=6, color="black")),
-        go.Scatter3d(x=[com[0], tip[0]], y=[com[1], tip[1]], z=[com[2], tip[2]], mode="lines", name="gravity",
-                     line=dict(color="black", width=5), legendgroup="gravity"),
-        go.Cone(x=[tip[0]], y=[tip[1]], z=[tip[2]], u=[0.0], v=[0.0], w=[-0.3 * length], anchor="tip", sizemode="raw",
-                sizeref=1.0, colorscale=[[0, "black"], [1, "black"]], showscale=False, name="gravity",
-                legendgroup="gravity", showlegend=False, hoverinfo="name"),
+                     marker=dict(size=7, color=_css(COM_RGBA), line=dict(color="black", width=1))),
+        go.Scatter3d(x=[gravity.start[0], gravity.end[0]], y=[gravity.start[1], gravity.end[1]],
+                     z=[gravity.start[2], gravity.end[2]], mode="lines", name="gravity",
+                     line=dict(color=_css(GRAVITY_RGBA), width=6), legendgroup="gravity"),
+        go.Cone(x=[gravity.end[0]], y=[gravity.end[1]], z=[gravity.end[2]], u=[0.0], v=[0.0], w=[0.25 * down[2]],
+                anchor="tip", sizemode="raw", sizeref=1.0, colorscale=[[0, _css(GRAVITY_RGBA)], [1, _css(GRAVITY_RGBA)]],
+                showscale=False, name="gravity", legendgroup="gravity", showlegend=False, hoverinfo="name"),
     ]
 
     if title is None:
