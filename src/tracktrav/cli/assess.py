@@ -56,18 +56,27 @@ def register(app: typer.Typer) -> None:
         method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
         as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
         png: Path = typer.Option(None, "--png", help="also write a picture of the state (as `tracktrav render`)"),
+        convergence: Path = typer.Option(None, "--convergence", help="also write the paper's Fig. 5 (speeds of "
+                                                                      "Algorithm 1) to this PNG (physics)"),
     ):
         """Stable state and traversability costs of a robot at one state (x, y, yaw)."""
         from ..pipeline import assess
 
-        if png is not None and png.suffix.lower() != ".png":
-            raise InputError(f"--png {png} must be a .png file")
+        for option, path in (("--png", png), ("--convergence", convergence)):
+            if path is not None and path.suffix.lower() != ".png":
+                raise InputError(f"{option} {path} must be a .png file")
+        if convergence is not None and method != "physics":
+            raise InputError("--convergence shows Algorithm 1, which only --method physics runs")
         dem, model = Terrain.load(terrain), load_robot(robot)
         result = assess(dem, model, x, y, math.radians(yaw), method=method)
         if png is not None:
             from ..viz.render import render_png
 
             render_png(dem, model, result, png)
+        if convergence is not None:
+            from ..viz.convergence import convergence_png
+
+            convergence_png(result, convergence)
         if as_json:
             typer.echo(json.dumps(result.to_dict()))
         else:

@@ -144,7 +144,31 @@ def arcs_command(
         console.print(f"wrote {png}")
 
 
+def map_show_command(
+    costmap: Path = typer.Argument(..., help="cost map (.npz from `tracktrav map`)"),
+    layer: str = typer.Option("worst_C", "--layer", help="worst_G/O/A/C, best_yaw, best_C, or a per-yaw layer: "
+                                                        "G, O, A, C, z, roll, pitch, ..."),
+    yaw_index: int = typer.Option(None, "--yaw-index", help="yaw index of a per-yaw layer"),
+    terrain: Path = typer.Option(None, "--terrain", help="the DEM the map was made on: its relief is drawn under"),
+    output: Path = typer.Option(..., "-o", "--output", help="PNG to write"),
+):
+    """Heat map of one layer of a saved cost map, over the terrain's shaded relief."""
+    from ..maps import CostMap
+    from ..terrain import Terrain
+
+    if output.suffix.lower() != ".png":
+        raise InputError(f"output {output} must be a .png file")
+    if not output.parent.is_dir():
+        raise InputError(f"output folder {output.parent} does not exist")
+    cm = CostMap.load(costmap)
+    dem = Terrain.load(terrain) if terrain is not None else None
+    from ..viz.maps import costmap_png
+
+    typer.echo(f"wrote {costmap_png(cm, layer, output, terrain=dem, yaw_index=yaw_index)}")
+
+
 def register(app: typer.Typer) -> None:
-    """Add the top-level ``map`` and ``arcs`` commands to ``app``."""
+    """Add the top-level ``map``, ``map-show`` and ``arcs`` commands to ``app``."""
     app.command("map")(map_command)
+    app.command("map-show")(map_show_command)
     app.command("arcs")(arcs_command)

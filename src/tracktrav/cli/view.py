@@ -31,7 +31,8 @@ def register(app: typer.Typer) -> None:
         from ..pipeline import assess
         from ..robot import load_robot
         from ..terrain import Terrain
-        from ..viz.viewer import layer_values, scene_html
+        from ..viz.maps import layer_values
+        from ..viz.viewer import scene_html
 
         if output.suffix.lower() != ".html":
             raise InputError(f"output {output} must be an .html file, e.g. -o scene.html")

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
+from ..maps.scoring import combined_cost
 
 COST_LABELS = {
     "G": "G, ground clearance (m)",
@@ -41,6 +42,53 @@ def layer_label(name: str) -> str:
 
 
 INVALID_RGBA = (0.45, 0.45, 0.48, 0.9)
+#: cost-map layers in radians, drawn in degrees
+_ANGLE_LAYERS = ("roll", "pitch", "best_yaw")
+
+
+def layer_values(costmap, layer: str, yaw_index: int | None = None) -> tuple[np.ndarray, str, float | None]:
+    """One map of a cost-map layer, ready to colour the terrain.
+
+    Parameters
+    ----------
+    costmap : `CostMap`.
+    layer : a per-yaw layer (``costmap.layer_names``: ``"G"``, ``"A"``, ``"roll"``, ..., and ``"C"``,
+        the combined cost) or a summary over yaw (``"worst_C"``, ``"best_yaw"``, ...).
+    yaw_index : index into ``costmap.yaws``, required for a per-yaw layer.
+
+    Returns
+    -------
+    values : ndarray of shape (rows, cols), float64: the layer's unit (m, cost), angles in degrees.
+    label : its colour-bar title, with the unit.
+    yaw : radians, the yaw of a per-yaw layer; None for a summary over yaw.
+
+    Raises
+    ------
+    InputError
+        An unknown layer (the message lists the available ones), a missing or out-of-range ``yaw_index``.
+    """
+    available = tuple(costmap.layer_names) + ("C",) + tuple(costmap.summary)
+    if layer not in available:
+        raise InputError(f"cost map has no layer {layer!r}; available: {', '.join(available)}")
+    if layer == "C":
+        values = combined_cost(costmap["G"], costmap["O"], costmap["A"], costmap.cost_scales)
+    else:
+        values = np.asarray(costmap[layer], dtype=float)
+    label = layer_label(layer)
+    yaw = None
+    if values.ndim == 3:
+        if yaw_index is None or not 0 <= int(yaw_index) < costmap.n_yaw:
+            raise InputError(f"layer {layer} has one map per yaw: give a yaw index in [0, {costmap.n_yaw - 1}], "
+                             f"got {yaw_index}")
+        values = values[int(yaw_index)]
+        yaw = float(costmap.yaws[int(yaw_index)])
+        label = f"{label} at yaw {np.degrees(yaw):g} deg"
+    if layer in _ANGLE_LAYERS or layer.startswith("flipper_"):
+        values = np.degrees(values)
+        label = label if "deg" in label else f"{label} (deg)"
+    elif layer == "z":
+        label = "z, chassis height (m)"
+    return values, label, yaw
 
 
 def _extent(origin, resolution, shape):
@@ -56,8 +104,8 @@ def costmap_png(costmap, name: str, path, *, terrain=None, yaw_index: int | None
     Parameters
     ----------
     costmap : `CostMap`.
-    name : a summary (``"worst_A"``, ``"best_yaw"``, ...) or a per-yaw layer (``"G"``, then
-        ``yaw_index`` picks the yaw, drawn as an arrow in the corner).
+    name : a summary (``"worst_A"``, ``"best_yaw"``, ...) or a per-yaw layer (``"G"``, ``"C"``,
+        ``"roll"``, ...; then ``yaw_index`` picks the yaw, drawn as an arrow in the corner).
     path : PNG file to write.
     terrain : the `Terrain` the map was made on: its grey shaded relief is drawn under the heat map
         (None: the heat map alone).
@@ -68,19 +116,11 @@ def costmap_png(costmap, name: str, path, *, terrain=None, yaw_index: int | None
 
     from .relief import grey_relief
 
-    values = np.asarray(costmap[name], dtype=float)
-    label = layer_label(name)
-    yaw = None
-    if values.ndim == 3:
-        if yaw_index is None or not 0 <= yaw_index < costmap.n_yaw:
-            raise InputError(f"layer {name} has one map per yaw: give yaw_index in [0, {costmap.n_yaw - 1}]")
-        values = values[yaw_index]
-        yaw = float(costmap.yaws[yaw_index])
-        label = f"{label} at yaw {np.degrees(yaw):g} deg"
+    values, label, yaw = layer_values(costmap, name, yaw_index)
     cmap = "viridis"
     vmin = vmax = None
     if name == "best_yaw":
-        values, cmap, vmin, vmax = np.degrees(values), "twilight", 0.0, 360.0
+        cmap, vmin, vmax = "twilight", 0.0, 360.0
     elif name.endswith("A") or name.endswith("C"):
         cmap = "magma"
     fig = _figure()
@@ -99,12 +139,14 @@ def costmap_png(costmap, name: str, path, *, terrain=None, yaw_index: int | None
     if yaw is not None:
         # the heading of this layer, in the lower-left corner
         x0, x1, y0, y1 = extent
-        length = 0.08 * min(x1 - x0, y1 - y0)
-        cx, cy = x0 + 1.5 * length, y0 + 1.5 * length
-        ax.annotate("", xy=(cx + length * np.cos(yaw), cy + length * np.sin(yaw)), xytext=(cx, cy),
-                    arrowprops=dict(arrowstyle="-|>", color="white", lw=2.5))
-        ax.annotate("", xy=(cx + length * np.cos(yaw), cy + length * np.sin(yaw)), xytext=(cx, cy),
-                    arrowprops=dict(arrowstyle="-|>", color="black", lw=1.2))
+        length = 0.12 * min(x1 - x0, y1 - y0)
+        cx, cy = x0 + 1.2 * length, y0 + 1.2 * length
+        tip = (cx + length * np.cos(yaw), cy + length * np.sin(yaw))
+        for colour, lw in (("white", 4.0), ("black", 1.8)):
+            ax.annotate("", xy=tip, xytext=(cx, cy), arrowprops=dict(arrowstyle="-|>", color=colour, lw=lw,
+                                                                       mutation_scale=18))
+        ax.text(cx, cy - 0.35 * length, f"yaw {np.degrees(yaw):g}°", ha="center", va="top", fontsize=8,
+                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
     if terrain is not None:
         x_min, x_max, y_min, y_max = terrain.bounds
         ax.set_xlim(x_min, x_max)

@@ -12,11 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
-from ..maps.scoring import combined_cost
 from ..robot.geometry import collision_primitives
 from ..terrain.dem import Terrain
 from .glrender import CHASSIS_RGBA, FLIPPER_RGBA, TRACK_RGBA
-from .maps import layer_label
+from .maps import layer_values
 from .overlays import AXIS_RGBA, COM_RGBA, CONTACT_RGBA, GRAVITY_RGBA, NORMAL_RGBA, state_overlays
 from .state import robot_polygons
 
@@ -24,8 +23,6 @@ from .state import robot_polygons
 MAX_SIDE = 250
 #: height of the draped cost-map layer above the terrain, metres (avoids z-fighting)
 DRAPE_LIFT = 0.004
-#: cost-map layers in radians, drawn in degrees
-_ANGLE_LAYERS = ("roll", "pitch", "best_yaw")
 
 
 def _patch(terrain: Terrain, x: float, y: float, half: float) -> Terrain:
@@ -36,48 +33,6 @@ def _patch(terrain: Terrain, x: float, y: float, half: float) -> Terrain:
                          f"the terrain spans x, y in {tuple(round(b, 3) for b in terrain.bounds)}")
     step = max(1, int(np.ceil(max(patch.shape) / MAX_SIDE)))
     return Terrain(patch.heights[::step, ::step], patch.resolution * step, patch.origin)
-
-
-def layer_values(costmap, layer: str, yaw_index: int | None = None) -> tuple[np.ndarray, str]:
-    """One map of a cost-map layer, ready to colour the terrain.
-
-    Parameters
-    ----------
-    costmap : `CostMap`.
-    layer : a per-yaw layer (``costmap.layer_names``: ``"G"``, ``"A"``, ``"roll"``, ..., and ``"C"``,
-        the combined cost) or a summary over yaw (``"worst_C"``, ``"best_yaw"``, ...).
-    yaw_index : index into ``costmap.yaws``, required for a per-yaw layer.
-
-    Returns
-    -------
-    values : ndarray of shape (rows, cols), float64: the layer's unit (m, cost), angles in degrees.
-    label : its colour-bar title, with the unit.
-
-    Raises
-    ------
-    InputError
-        An unknown layer (the message lists the available ones), a missing or out-of-range ``yaw_index``.
-    """
-    available = tuple(costmap.layer_names) + ("C",) + tuple(costmap.summary)
-    if layer not in available:
-        raise InputError(f"cost map has no layer {layer!r}; available: {', '.join(available)}")
-    if layer == "C":
-        values = combined_cost(costmap["G"], costmap["O"], costmap["A"], costmap.cost_scales)
-    else:
-        values = np.asarray(costmap[layer], dtype=float)
-    label = layer_label(layer)
-    if values.ndim == 3:
-        if yaw_index is None or not 0 <= int(yaw_index) < costmap.n_yaw:
-            raise InputError(f"layer {layer} has one map per yaw: give a yaw index in [0, {costmap.n_yaw - 1}], "
-                             f"got {yaw_index}")
-        values = values[int(yaw_index)]
-        label = f"{label} at yaw {np.degrees(costmap.yaws[int(yaw_index)]):g} deg"
-    if layer in _ANGLE_LAYERS or layer.startswith("flipper_"):
-        values = np.degrees(values)
-        label = label if "deg" in label else f"{label} (deg)"
-    elif layer == "z":
-        label = "z, chassis height (m)"
-    return values, label
 
 
 def _drape(costmap, values: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -159,7 +114,7 @@ def scene_figure(terrain, robot, assessment, *, costmap=None, layer: str = "wors
                              colorbar=dict(title=dict(text="height (m)", side="right"), len=0.6))]
     else:
         # the layer on a copy of the terrain raised by DRAPE_LIFT, over a grey terrain where it is unknown
-        values, label = layer_values(costmap, layer, yaw_index)
+        values, label, _ = layer_values(costmap, layer, yaw_index)
         colour = _drape(costmap, values, xs, ys)
         scale = dict(colorscale="twilight", cmin=0.0, cmax=360.0) if layer == "best_yaw" else \
             dict(colorscale="magma" if layer.endswith(("A", "C")) else "viridis")
