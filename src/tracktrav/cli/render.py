@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
                                                              "snapshots (physics)"),
         convergence: Path = typer.Option(None, "--convergence", help="also write the paper's Fig. 5 (speeds of "
                                                                       "Algorithm 1 against time) to this PNG"),
-        azimuth: float = typer.Option(125.0, help="camera bearing from the robot's heading, degrees CCW "
+        azimuth: float = typer.Option(-125.0, help="camera bearing from the robot's heading, degrees CCW "
                                                   "(0 front, 90 left, 180 behind)"),
         elevation: float = typer.Option(25.0, help="camera elevation above the horizon, degrees"),
         width: int = typer.Option(None, help="pixels of the scene (default 960, 560 per panel with --stages)"),

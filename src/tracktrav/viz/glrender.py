@@ -117,7 +117,7 @@ def _scene_xml(patch: Terrain, robot: RobotModel, origin: np.ndarray, z_size: fl
 <compiler angle="radian"/>
 <visual>
   <global offwidth="{width}" offheight="{height}" fovy="{fovy_deg:.6g}"/>
-  <quality shadowsize="4096" offsamples="8"/>
+  <quality shadowsize="2048" offsamples="4"/>
   <headlight ambient="0.45 0.45 0.45" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
   <map znear="0.01" zfar="60"/>
 </visual>

@@ -39,7 +39,7 @@ class View:
     zoom : > 1 brings the camera closer.
     """
 
-    azimuth_deg: float = 125.0
+    azimuth_deg: float = -125.0  # behind and to the right: the heading points right, away
     elevation_deg: float = 25.0
     width: int = 960
     height: int = 640
