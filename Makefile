@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Debian packages: an OpenGL backend for MuJoCo's offscreen renderer (EGL, Mesa's software
 # rasteriser) and, for the tests, Chromium to open the interactive viewer. Installed when missing
 # and possible; without them the pictures fall back to matplotlib and the browser test skips.
-GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
+GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6
 TEST_PACKAGES := $(GL_PACKAGES) chromium fonts-dejavu-core
 
 .PHONY: demo test bench clean

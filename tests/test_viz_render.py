@@ -217,3 +217,45 @@ def test_demo_writes_the_gallery(tmp_path, capsys):
     with Image.open(folder / "20_deg_slope_across.png") as png:
         image = np.asarray(png.convert("RGB"))
     _check_picture(image, View())
+
+
+def test_osmesa_backend_in_a_fresh_process(tmp_path):
+    """MUJOCO_GL picks the backend before OpenGL is loaded, hence a process of its own."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+
+    if ctypes.util.find_library("OSMesa") is None:
+        pytest.skip("no OSMesa library here (Debian's libosmesa6; make test installs it: README, Tests)")
+    script = (
+        "import math, sys, tracktrav\n"
+        "from tracktrav.terrain import generators\n"
+        "from tracktrav.viz.render import View, render_png\n"
+        "t = generators.plane(3.0, 0.05)\n"
+        "r = tracktrav.Robot.load('talos')\n"
+        "p = render_png(t, r, tracktrav.assess(t, r, 0, 0, 0), sys.argv[1], view=View(width=200, height=150),"
+        " backend='opengl')\n"
+        "print(p.backend)\n")
+    out = tmp_path / "osmesa.png"
+    # this process may have chosen EGL for PyOpenGL already (it says so in the environment)
+    env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
+    done = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True, text=True, timeout=120,
+                          env={**env, "MUJOCO_GL": "osmesa"})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "opengl" and "Exception ignored" not in done.stderr
+    with Image.open(out) as png:
+        assert png.size[0] == 200 and np.asarray(png.convert("RGB")).std() > 20
+
+
+def test_unknown_mujoco_gl_is_one_line(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    dem = tmp_path / "plane.npz"
+    generators.plane(3.0, 0.05).save(dem)
+    done = subprocess.run([sys.executable, "-m", "tracktrav", "assess", str(dem), "--x", "0", "--y", "0"],
+                          capture_output=True, text=True, timeout=120, env={**os.environ, "MUJOCO_GL": "nonsense"})
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "MUJOCO_GL" in done.stderr

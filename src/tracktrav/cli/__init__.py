@@ -48,6 +48,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tracktrav: interrupted", file=sys.stderr)
         return 130
+    except RuntimeError as exc:
+        if "MUJOCO_GL" not in str(exc) or debug:
+            raise
+        # MuJoCo refuses to import with an unknown rendering backend in the environment
+        print(f"tracktrav: error: {exc}; set MUJOCO_GL to egl or osmesa, or unset it", file=sys.stderr)
+        return 2
     except Exception as exc:  # usage errors of the CLI library (typer vendors click)
         if type(exc).__name__ in ("Exit",) and hasattr(exc, "exit_code"):
             return exc.exit_code

@@ -10,7 +10,7 @@ import typer
 
 from ..errors import InputError
 from ..robot import load_robot
-from ..terrain import Terrain
+from ._state import MethodOpt, RobotOpt, TerrainArg, XOpt, YawOpt, YOpt, assess_state
 
 
 def _console():
@@ -48,27 +48,24 @@ def register(app: typer.Typer) -> None:
 
     @app.command("assess")
     def assess_command(
-        terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
-        robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
-        x: float = typer.Option(..., "--x", help="x of the prescribed state, m (world)"),
-        y: float = typer.Option(..., "--y", help="y of the prescribed state, m (world)"),
-        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the prescribed state, degrees"),
-        method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        terrain: TerrainArg,
+        x: XOpt,
+        y: YOpt,
+        yaw: YawOpt = 0.0,
+        robot: RobotOpt = "talos",
+        method: MethodOpt = "physics",
         as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
         png: Path = typer.Option(None, "--png", help="also write a picture of the state (as `tracktrav render`)"),
         convergence: Path = typer.Option(None, "--convergence", help="also write the paper's Fig. 5 (speeds of "
                                                                       "Algorithm 1) to this PNG (physics)"),
     ):
         """Stable state and traversability costs of a robot at one state (x, y, yaw)."""
-        from ..pipeline import assess
-
         for option, path in (("--png", png), ("--convergence", convergence)):
             if path is not None and path.suffix.lower() != ".png":
                 raise InputError(f"{option} {path} must be a .png file")
         if convergence is not None and method != "physics":
             raise InputError("--convergence shows Algorithm 1, which only --method physics runs")
-        dem, model = Terrain.load(terrain), load_robot(robot)
-        result = assess(dem, model, x, y, math.radians(yaw), method=method)
+        dem, model, result = assess_state(terrain, robot, x, y, yaw, method)
         if png is not None:
             from ..viz.render import render_png
 

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import typer
 
 from ..errors import InputError
+from ._state import MethodOpt, RobotOpt, TerrainArg, XOpt, YawOpt, YOpt, assess_state
 
 
 def _png(path: Path, what: str) -> Path:
@@ -23,12 +23,12 @@ def register(app: typer.Typer) -> None:
 
     @app.command("render")
     def render_command(
-        terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
-        robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
-        x: float = typer.Option(..., "--x", help="x of the prescribed state, m (world)"),
-        y: float = typer.Option(..., "--y", help="y of the prescribed state, m (world)"),
-        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the prescribed state, degrees"),
-        method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        terrain: TerrainArg,
+        x: XOpt,
+        y: YOpt,
+        yaw: YawOpt = 0.0,
+        robot: RobotOpt = "talos",
+        method: MethodOpt = "physics",
         output: Path = typer.Option(..., "-o", "--output", help="PNG to write"),
         stages: bool = typer.Option(False, "--stages", help="draw the paper's Fig. 4 instead: Algorithm 1 and 2 "
                                                              "snapshots (physics)"),
@@ -44,9 +44,6 @@ def register(app: typer.Typer) -> None:
     ):
         """Picture of the robot in its stable state: contacts, tip-over axes and normals, CoM, gravity, costs."""
         from ..options import AssessOptions
-        from ..pipeline import assess
-        from ..robot import load_robot
-        from ..terrain import Terrain
         from ..viz.render import View, render_png, stages_png
 
         _png(output, "output")
@@ -57,9 +54,8 @@ def register(app: typer.Typer) -> None:
         default_size = (560, 400) if stages else (960, 640)
         view = View(azimuth_deg=azimuth, elevation_deg=elevation, width=width or default_size[0],
                     height=height or default_size[1], zoom=zoom)
-        dem, model = Terrain.load(terrain), load_robot(robot)
         options = AssessOptions()
-        result = assess(dem, model, x, y, math.radians(yaw), method=method, options=options)
+        dem, model, result = assess_state(terrain, robot, x, y, yaw, method, options)
         draw = stages_png if stages else render_png
         picture = draw(dem, model, result, output, view=view, backend=backend)
         if picture.fallback_reason:

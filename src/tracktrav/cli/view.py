@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import typer
 
 from ..errors import InputError
+from ._state import MethodOpt, RobotOpt, TerrainArg, XOpt, YawOpt, YOpt, assess_state
 
 
 def register(app: typer.Typer) -> None:
@@ -15,12 +15,12 @@ def register(app: typer.Typer) -> None:
 
     @app.command("view")
     def view_command(
-        terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
-        robot: str = typer.Option("talos", "--robot", help="preset name or robot .yaml file"),
-        x: float = typer.Option(..., "--x", help="x of the prescribed state, m (world)"),
-        y: float = typer.Option(..., "--y", help="y of the prescribed state, m (world)"),
-        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the prescribed state, degrees"),
-        method: str = typer.Option("physics", "--method", help="physics or quasistatic"),
+        terrain: TerrainArg,
+        x: XOpt,
+        y: YOpt,
+        yaw: YawOpt = 0.0,
+        robot: RobotOpt = "talos",
+        method: MethodOpt = "physics",
         output: Path = typer.Option(..., "-o", "--output", help="HTML file to write (opens offline)"),
         costmap: Path = typer.Option(None, "--costmap", help="cost map (.npz from `tracktrav map`) to colour the terrain"),
         layer: str = typer.Option(None, "--layer", help="its layer: worst_C (default), worst_A, best_yaw, G, A, C, ..."),
@@ -28,9 +28,6 @@ def register(app: typer.Typer) -> None:
     ):
         """Interactive 3D view of the robot's stable state at (x, y, yaw): one HTML file, no network needed."""
         from ..maps import CostMap
-        from ..pipeline import assess
-        from ..robot import load_robot
-        from ..terrain import Terrain
         from ..viz.maps import layer_values
         from ..viz.viewer import scene_html
 
@@ -45,7 +42,6 @@ def register(app: typer.Typer) -> None:
             cm = CostMap.load(costmap)
             layer = layer or "worst_C"
             layer_values(cm, layer, yaw_index)  # a bad layer fails before the assessment
-        dem, model = Terrain.load(terrain), load_robot(robot)
-        result = assess(dem, model, x, y, math.radians(yaw), method=method)
+        dem, model, result = assess_state(terrain, robot, x, y, yaw, method)
         path = scene_html(dem, model, result, output, costmap=cm, layer=layer or "worst_C", yaw_index=yaw_index)
         typer.echo(f"wrote {path}")

@@ -12,6 +12,7 @@ no backend can start, `GLUnavailable` says why and the caller falls back to matp
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
 from dataclasses import dataclass
@@ -83,6 +84,14 @@ def _gl_context(width: int, height: int):
     context = _CONTEXTS[key]
     context.make_current()
     return context
+
+
+@atexit.register
+def _free_contexts() -> None:
+    """Free the OpenGL contexts while the interpreter can still run their backend's code."""
+    for context in _CONTEXTS.values():
+        context.free()
+    _CONTEXTS.clear()
 
 
 def _relief_texture(patch: Terrain) -> np.ndarray:
