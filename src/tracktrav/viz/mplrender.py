@@ -53,7 +53,7 @@ def render_image(patch, robot, state, camera, overlays: Overlays | None, width: 
             if seg.arrow:
                 ax.scatter(*q, color=seg.rgba, marker="v", s=60, depthshade=False, zorder=4)
         for s in overlays.spheres:
-            ax.scatter(*s.centre, color=s.rgba, s=max(12.0, (s.radius / half * width * 0.5) ** 2), depthshade=False,
+            ax.scatter(*s.centre, color=s.rgba, s=max(10.0, (s.radius / half * width * 0.35) ** 2), depthshade=False,
                        edgecolors="black", linewidths=0.3, zorder=5)
     ax.set_xlim(cx - half, cx + half)
     ax.set_ylim(cy - half, cy + half)
