@@ -259,3 +259,15 @@ def test_unknown_mujoco_gl_is_one_line(tmp_path):
                           capture_output=True, text=True, timeout=120, env={**os.environ, "MUJOCO_GL": "nonsense"})
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "MUJOCO_GL" in done.stderr
+
+
+def test_fine_dem_is_decimated_for_the_picture(robot):
+    from tracktrav.viz.render import MAX_PICTURE_CELLS, _picture_patch
+
+    fine = generators.rough(8.0, 0.01, roughness=0.02, correlation_length=0.3, rng=2)
+    a = tracktrav.assess(fine, robot, 0.0, 0.0, 0.0, method="quasistatic")
+    patch, origin = _picture_patch(fine, a, frame_camera(robot, a, View()))
+    assert max(patch.shape) <= MAX_PICTURE_CELLS and patch.resolution > fine.resolution
+    assert origin[2] == pytest.approx(float(np.nanmin(patch.heights)))
+    image, _, _ = state_image(fine, robot, a, view=View(width=240, height=180), backend="matplotlib")
+    assert image.shape[1] == 240

@@ -33,7 +33,8 @@ CHASSIS_RGBA = (0.22, 0.42, 0.88, 0.45)
 TRACK_RGBA = (0.22, 0.22, 0.25, 0.5)
 FLIPPER_RGBA = (0.55, 0.58, 0.66, 0.5)
 MARK_EMISSION = 0.5  # the marks keep their colour in shadow and behind the see-through shapes
-TEXELS_PER_CELL = 4
+TEXELS_PER_CELL = 4  # texels a DEM cell side, for the grid lines; fewer on big patches
+MAX_TEXTURE_SIDE = 2048
 TERRAIN_CMAP, TERRAIN_SPAN = "terrain", (0.25, 0.8)  # greens, yellows, browns: apart from the marks' colours
 GRID_STEP = 0.5  # m between the grid lines drawn on the terrain
 
@@ -97,7 +98,7 @@ def _free_contexts() -> None:
 def _relief_texture(patch: Terrain) -> np.ndarray:
     """Texture (rows * k, cols * k, 3) uint8 of the patch's height colours with a grid, row 0 at +y
     (MuJoCo maps a height field's texture from its far edge)."""
-    k = TEXELS_PER_CELL
+    k = max(1, min(TEXELS_PER_CELL, MAX_TEXTURE_SIDE // max(patch.shape)))
     rgb = np.repeat(np.repeat(height_colours(patch, cmap=TERRAIN_CMAP, span=TERRAIN_SPAN), k, axis=0), k, axis=1)
     x_min, _, y_min, _ = patch.bounds
     r = patch.resolution

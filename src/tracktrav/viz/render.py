@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, TracktravError, require
+from ..terrain.dem import Terrain
 from .glrender import Camera, GLUnavailable, PatchPicture
 from .overlays import LEGEND, state_overlays
 
@@ -73,10 +74,18 @@ def frame_camera(robot, assessment, view: View, fovy_deg: float = 40.0) -> Camer
                   fovy_deg)
 
 
+#: most DEM cells per side of a picture's terrain; finer DEMs are decimated (a picture needs no more)
+MAX_PICTURE_CELLS = 400
+
+
 def _picture_patch(terrain, assessment, camera: Camera):
-    """The terrain the camera can see (clipped by the map) and the picture model's origin."""
+    """The terrain the camera can see (clipped by the map, decimated to `MAX_PICTURE_CELLS` a
+    side) and the picture model's origin."""
     half = max(camera.distance * 1.2, 1.0)
     patch = terrain.window(assessment.x, assessment.y, half)
+    step = -(-max(patch.shape) // MAX_PICTURE_CELLS)
+    if step > 1:
+        patch = Terrain(patch.heights[::step, ::step], patch.resolution * step, patch.origin)
     known = np.isfinite(patch.heights)
     if not known.any():
         raise InputError(f"the terrain around ({assessment.x:g}, {assessment.y:g}) has no known cell to draw")
