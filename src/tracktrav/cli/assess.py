@@ -122,7 +122,8 @@ def register(app: typer.Typer) -> None:
 
         output.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
-        paths, used = write_gallery([GalleryEntry(n, t, a) for n, t, a in entries], model, output, backend=backend)
+        paths, used = write_gallery([GalleryEntry(n, t, a) for n, t, a in entries], model, output, backend=backend,
+                                    progress=True)
         if method == "physics":
             name, terrain, a = next(e for e in entries if e[0].startswith("stairs"))
             paths.append(stages_png(terrain, model, a, output / "stairs_stages.png", backend=backend).path)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..progress import ProgressBar
 from .render import View, fonts, save_png, state_image
 
 
@@ -28,9 +29,10 @@ def slug(title: str) -> str:
 
 
 def write_gallery(entries, robot, folder, *, view: View = View(), backend: str = "auto",
-                  columns: int = 3) -> tuple[list[Path], str]:
+                  columns: int = 3, progress: bool = False) -> tuple[list[Path], str]:
     """Write ``<folder>/<slug of title>.png`` for each entry and ``<folder>/gallery.png`` with all of
-    them at half size under their titles; returns the paths (the sheet last) and the backend used."""
+    them at half size under their titles; returns the paths (the sheet last) and the backend used.
+    ``progress`` shows a bar on stderr."""
     from PIL import Image, ImageDraw
 
     folder = Path(folder)
@@ -39,11 +41,13 @@ def write_gallery(entries, robot, folder, *, view: View = View(), backend: str =
     if not entries:
         raise InputError("the gallery needs at least one state")
     paths, thumbs, used = [], [], ""
-    for entry in entries:
-        image, used, _ = state_image(entry.terrain, robot, entry.assessment, view=view, backend=backend)
-        paths.append(save_png(image, folder / f"{slug(entry.title)}.png"))
-        thumb = Image.fromarray(image)
-        thumbs.append((entry.title, thumb.resize((thumb.width // 2, thumb.height // 2), Image.LANCZOS)))
+    with ProgressBar(len(entries), "pictures", progress) as bar:
+        for entry in entries:
+            image, used, _ = state_image(entry.terrain, robot, entry.assessment, view=view, backend=backend)
+            paths.append(save_png(image, folder / f"{slug(entry.title)}.png"))
+            thumb = Image.fromarray(image)
+            thumbs.append((entry.title, thumb.resize((thumb.width // 2, thumb.height // 2), Image.LANCZOS)))
+            bar.update()
     size = 16
     _, bold = fonts(size)
     w = max(t.width for _, t in thumbs)
