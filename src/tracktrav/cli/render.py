@@ -44,8 +44,10 @@ def register(app: typer.Typer) -> None:
     ):
         """Picture of the robot in its stable state: contacts, tip-over axes and normals, CoM, gravity, costs."""
         from ..options import AssessOptions
-        from ..viz.render import View, render_png, stages_png
+        from ..viz.render import BACKENDS, View, render_png, stages_png
 
+        if backend not in BACKENDS:
+            raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         _png(output, "output")
         if convergence is not None:
             _png(convergence, "--convergence")
