@@ -97,7 +97,11 @@ def register(app: typer.Typer) -> None:
         from ..pipeline import assess
         from ..terrain import generators
 
+        from ..viz.render import BACKENDS
+
         model = load_robot(robot)
+        if backend not in BACKENDS:
+            raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         if pictures and output.exists() and not output.is_dir():
             raise InputError(f"--output {output} is a file: give a folder for the pictures")
         table = Table("terrain", "yaw deg", "z m", "roll deg", "pitch deg", "flippers deg", "G m", "O", "A",
