@@ -261,7 +261,8 @@ CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--enable-unsaf
 
 @pytest.mark.slow
 def test_headless_chromium_draws_the_scene(scene, tmp_path):
-    """WebGL through SwiftShader: the terrain, the orange flippers and the red contacts are on screen."""
+    """WebGL through SwiftShader: the terrain, the blue chassis, the orange tip-over axes and the red
+    contacts are on screen."""
     image_module = pytest.importorskip("PIL.Image")
     chromium = shutil.which("chromium")
     if chromium is None:
@@ -280,7 +281,9 @@ def test_headless_chromium_draws_the_scene(scene, tmp_path):
     assert coloured[middle].mean() > 0.3, "the WebGL canvas drew no terrain"
     assert (rgb[middle] < 245).any(axis=-1).mean() > 0.5
     assert len(np.unique(rgb[middle].reshape(-1, 3), axis=0)) > 200
-    orange = (r > 190) & (g > 100) & (g < 170) & (b < 80)  # the flippers, #e08a1e
+    blue = (b > r + 60) & (b > g + 30)  # the see-through chassis (no terrain colour is this blue)
+    orange = (r > 190) & (g > 100) & (g < 170) & (b < 80)  # the tip-over axes
     red = (r > 180) & (g < 60) & (b < 60)  # the contacts
-    assert orange[middle].sum() > 200, "the robot is not on screen"
+    assert blue[middle].sum() > 1000, "the robot is not on screen"
+    assert orange[middle].sum() > 100, "no tip-over axis is on screen"
     assert red[middle].sum() > 5, "no contact is on screen"
