@@ -1,5 +1,6 @@
 """Quasi-static stabiliser: analytic oracles on planes, Algorithm 2 on flat ground, non-penetration
-checked with the robot's own kinematics, batch == single, invalid states and bad input."""
+checked with the robot's own kinematics (`body_poses`, not the solver's), batch == single, fused
+costs == the costs layer's, invalid states and bad input."""
 
 from __future__ import annotations
 
@@ -8,16 +9,25 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tracktrav.costs import angle_stability, orientation_cost
+from tracktrav.costs import angle_stability, ground_clearance, orientation_cost
 from tracktrav.errors import InputError
 from tracktrav.options import AssessOptions
-from tracktrav.quasistatic import assess_batch, assess_one
-from tracktrav.quasistatic.samples import build_arrays
+from tracktrav.pipeline import assess, assess_many
+from tracktrav.quasistatic import stable_state, stable_states
+from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.geometry import body_poses
 from tracktrav.robot.model import RobotModel
 from tracktrav.terrain import generators as gen
 from tracktrav.terrain.dem import Terrain
 from tracktrav.transforms import matrix_from_rpy, rot_z
+
+
+def assess_one(terrain, robot, x, y, yaw, options=None):
+    return assess(terrain, robot, x, y, yaw, method="quasistatic", options=options)
+
+
+def assess_batch(terrain, robot, states, options=None):
+    return assess_many(terrain, robot, states, method="quasistatic", options=options)
 
 
 @pytest.fixture(scope="module")
@@ -33,19 +43,29 @@ def plane_pose(slope, aspect, yaw):
 
 
 def min_gap(terrain, robot, a) -> tuple[float, float]:
-    """Smallest vertical gaps (chassis and tracks, flippers) of the robot's surface samples over
-    the terrain, placed with `body_poses` (not the solver's kinematics)."""
-    arrays = build_arrays(robot, "fine")
-    names = ["chassis"] + [t.name for t in robot.bogie_tracks] + [f.name for f in robot.flippers]
+    """Smallest vertical gaps (chassis and tracks, flippers) over the terrain of the robot's
+    contact samples and flipper hull corners, placed with `body_poses` (not the solver's kinematics)."""
+    arrays = compile_robot(robot).arrays
     poses = body_poses(robot, a.bogie_angles, a.flipper_angles)
     R = matrix_from_rpy(a.roll, a.pitch, a.yaw)
-    gaps = []
-    for k, name in enumerate(names):
+    names = ["chassis"] + [t.name for t in robot.bogie_tracks]
+    n_base = len(arrays.pts) - len(arrays.flip_verts)
+    base = []
+    for root, name in zip(range(-1, len(names) - 1), names):
         Rb, pb = poses[name]
-        world = (arrays.pts[arrays.body == k] @ Rb.T + pb) @ R.T + (a.x, a.y, a.z)
-        gaps.append(world[:, 2] - terrain.height_at(world[:, 0], world[:, 1]))
-    nb = 1 + len(robot.bogie_tracks)
-    return float(np.min(np.concatenate(gaps[:nb]))), float(np.min(np.concatenate(gaps[nb:])))
+        pts = arrays.pts[:n_base][arrays.pts_root[:n_base] == root]
+        base.append((pts @ Rb.T + pb) @ R.T + (a.x, a.y, a.z))
+    flips = []
+    for k, f in enumerate(robot.flippers):
+        Rb, pb = poses[f.name]
+        pts = arrays.flip_verts[arrays.flip_vidx[k]:arrays.flip_vidx[k + 1]]
+        flips.append((pts @ Rb.T + pb) @ R.T + (a.x, a.y, a.z))
+
+    def gap(world):
+        world = np.vstack(world)
+        return float(np.min(world[:, 2] - terrain.height_at(world[:, 0], world[:, 1])))
+
+    return gap(base), gap(flips)
 
 
 @pytest.mark.parametrize("slope_deg, yaw_deg", [(0, 0), (10, 0), (20, 0), (15, 90), (25, 45), (12, -150)])
@@ -72,9 +92,11 @@ def test_facing_up_a_slope_gives_negative_pitch(talos):
 def test_flat_ground_flippers_touch_at_the_tangent_angle(talos):
     a = assess_one(gen.plane(4.0, 0.05), talos, 0.0, 0.0, 0.0)
     f = talos.flippers[0]
-    # tip wheel bottom reaches the ground (0.07 m below the axle): L sin(alpha) + r_tip = 0.07
-    expected = np.arcsin((0.07 - f.radius_tip) / f.length)
-    np.testing.assert_allclose(a.flipper_angles, expected, atol=AssessOptions().flipper_tolerance)
+    # the hull's tip wheel is a 16-gon (the MuJoCo hull) with a corner straight below its centre at
+    # alpha = 0; turned by alpha it sits L sin(alpha) + r_tip cos(alpha) below the axle, and touches
+    # the ground 0.07 m below: alpha = asin(0.07 / hypot(L, r)) - atan2(r, L)
+    expected = np.arcsin(0.07 / np.hypot(f.length, f.radius_tip)) - np.arctan2(f.radius_tip, f.length)
+    np.testing.assert_allclose(a.flipper_angles, expected, atol=1e-6)
     assert a.flipper_in_contact.all() and not a.flipper_at_limit.any()
     # costs come from the costs layer on this state's contacts and centre of mass
     stab = angle_stability(a.contacts, a.com)
@@ -114,9 +136,8 @@ def test_rest_pose_touches_without_penetrating(talos, kind, params, state):
     base, flippers = min_gap(terrain, talos, a)
     assert min(base, flippers) <= 1e-4  # the pose touches the ground
     assert base >= -1e-9  # chassis and tracks never penetrate
-    # a flipper in contact stops at the first colliding angle, bracketed to flipper_tolerance
-    reach = max(f.length + f.radius_tip for f in talos.flippers)
-    assert flippers >= -AssessOptions().flipper_tolerance * reach
+    # a flipper in contact stops at its first contact: exact up to the bracketing (1e-7 rad)
+    assert flippers >= -1e-6
     assert len(a.contacts) >= 3
     assert a.bogie_angles[0] == pytest.approx(-a.bogie_angles[1])  # the differential
     lo, hi = talos.tracks[0].bogie.limits
@@ -135,31 +156,31 @@ def test_batch_matches_single_and_is_deterministic(talos):
     terrain = gen.rough(4.0, 0.05, roughness=0.05, correlation_length=0.25, rng=3)
     rng = np.random.default_rng(11)
     states = np.column_stack([rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.uniform(-np.pi, np.pi, 12)])
-    b1 = assess_batch(terrain, talos, states, sampling="fine")
-    b2 = assess_batch(terrain, talos, states[::-1], sampling="fine")
+    b1 = assess_batch(terrain, talos, states)
+    b2 = assess_batch(terrain, talos, states[::-1])
     assert b1.valid.all() and b1.method == "quasistatic" and not b1.drift_modelled
-    for i in (0, 5, 11):
+    for i in range(12):
         a = assess_one(terrain, talos, *states[i])
         for name in ("z", "roll", "pitch", "G", "O", "A"):
-            assert getattr(b1, name)[i] == getattr(a, name)
+            assert abs(getattr(b1, name)[i] - getattr(a, name)) <= 1e-9, name
         np.testing.assert_array_equal(b1.flipper_angles[i], a.flipper_angles)
         np.testing.assert_array_equal(b1.com[i], a.com)
-        np.testing.assert_allclose(angle_stability(b1.contacts[i], a.com).polygon, a.support_polygon)
+        np.testing.assert_array_equal(b1.contacts[i], a.contacts)
+        assert b1.status[i] == a.status
     np.testing.assert_array_equal(b1.z, b2.z[::-1])
     np.testing.assert_array_equal(b1.A, b2.A[::-1])
     np.testing.assert_array_equal(b1.dx, 0.0)
 
 
-def test_coarse_sampling_agrees_with_fine(talos):
-    terrain = gen.rough(4.0, 0.05, roughness=0.05, correlation_length=0.3, rng=5)
-    rng = np.random.default_rng(2)
-    states = np.column_stack([rng.uniform(-1, 1, 16), rng.uniform(-1, 1, 16), rng.uniform(-np.pi, np.pi, 16)])
-    fine = assess_batch(terrain, talos, states, sampling="fine")
-    coarse = assess_batch(terrain, talos, states, sampling="coarse")
-    for name, tol in (("roll", np.radians(0.5)), ("pitch", np.radians(0.5)), ("z", 0.005), ("G", 0.01),
-                      ("A", 0.05)):  # A follows the flippers' contact points, the most sampling-sensitive
-        diff = np.abs(getattr(fine, name) - getattr(coarse, name))
-        assert np.median(diff) < tol / 2 and diff.max() < 4 * tol, name
+def test_fused_costs_equal_the_costs_layer(talos):
+    """The kernel's own G, O, A against the costs layer on the same stable state."""
+    terrain = gen.rough(4.0, 0.05, roughness=0.08, correlation_length=0.3, rng=9)
+    rng = np.random.default_rng(4)
+    for x, y, yaw in zip(rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-np.pi, np.pi, 6)):
+        state, fused = stable_state(terrain, talos, x, y, yaw)
+        assert fused["G"] == pytest.approx(ground_clearance(state.underside, terrain), abs=1e-12)
+        assert fused["O"] == pytest.approx(float(orientation_cost(state.roll, state.pitch, 0.0)), abs=1e-12)
+        assert fused["A"] == pytest.approx(angle_stability(state.contacts, state.com).A, abs=1e-12)
 
 
 def test_invalid_states_are_flagged_not_raised(talos):
@@ -170,7 +191,7 @@ def test_invalid_states_are_flagged_not_raised(talos):
     states = [(0.0, 1.0, 0.0), (1.9, 0.0, 0.0), (0.5, -0.5, 0.3), (np.nan, 0.0, 0.0), (30.0, 30.0, 0.0)]
     b = assess_batch(terrain, talos, states)
     assert b.valid.tolist() == [True, False, False, False, False]
-    assert b.reason[0] == ""
+    assert b.reason[0] == "" and b.status == ["rest", "invalid", "invalid", "invalid", "invalid"]
     assert "off map" in b.reason[1] and "off map" in b.reason[4]
     assert "NaN cells" in b.reason[2]
     assert "non-finite" in b.reason[3]
@@ -181,22 +202,28 @@ def test_invalid_states_are_flagged_not_raised(talos):
 
 def test_keep_contacts_false_and_empty_batch(talos):
     terrain = gen.plane(4.0, 0.05)
-    b = assess_batch(terrain, talos, [(0.0, 0.0, 0.0)], keep_contacts=False)
-    assert b.valid.all() and len(b.contacts[0]) == 0 and np.isfinite(b.A[0])
+    b = stable_states(terrain, talos, [(0.0, 0.0, 0.0)], keep_contacts=False)
+    assert b.contacts is None and np.isfinite(b.A[0]) and b.status == ["rest"]
     empty = assess_batch(terrain, talos, np.zeros((0, 3)))
     assert len(empty) == 0
 
 
+def test_a_robot_that_turns_over_is_named(talos):
+    # across an 80 deg slope the rest pose would be 80 deg of roll: past the 75 deg limit
+    terrain = gen.plane(4.0, 0.05, slope=np.radians(80.0))
+    a = assess_one(terrain, talos, 0.0, 0.0, np.pi / 2)
+    assert a.status == "tipped_over" and "tipped over" in a.reason
+    assert a.to_dict()["status"] == "tipped_over"
+
+
 @pytest.mark.parametrize("call, message", [
-    (lambda t, r: assess_one("terrain.npz", r, 0, 0, 0), "terrain must be a tracktrav Terrain, got str"),
-    (lambda t, r: assess_one(t, "talos", 0, 0, 0), "robot must be a tracktrav RobotModel, got str"),
-    (lambda t, r: assess_one(t, r, 0, 0, 0, options={"x": 1}), "options must be a tracktrav AssessOptions"),
-    (lambda t, r: assess_one(t, r, 0, 0, 0, sampling="medium"), "sampling must be one of coarse, fine, got 'medium'"),
-    (lambda t, r: assess_one(t, r, float("nan"), 0, 0), "x must be finite"),
-    (lambda t, r: assess_one(t, r, 0, "a", 0), "y must be a number"),
-    (lambda t, r: assess_one(t, r, 1.9, 0, 0), "cannot be assessed: off map"),
-    (lambda t, r: assess_batch(t, r, np.zeros((4, 2))), "states must have shape (N, 3) of (x, y, yaw), got shape (4, 2)"),
-    (lambda t, r: assess_batch(t, r, [(0, 0, 0)], sampling=3), "sampling must be one of coarse, fine, got 3"),
+    (lambda t, r: stable_state("terrain.npz", r, 0, 0, 0), "terrain must be a tracktrav Terrain, got str"),
+    (lambda t, r: stable_state(t, "talos", 0, 0, 0), "robot must be a tracktrav Robot, got str"),
+    (lambda t, r: stable_state(t, r, 0, 0, 0, options={"x": 1}), "options must be a tracktrav AssessOptions"),
+    (lambda t, r: stable_state(t, r, float("nan"), 0, 0), "x must be finite"),
+    (lambda t, r: stable_state(t, r, 0, "a", 0), "y must be a number"),
+    (lambda t, r: stable_state(t, r, 1.9, 0, 0), "cannot be assessed: off map"),
+    (lambda t, r: stable_states(t, r, np.zeros((4, 2))), "states must have shape (N, 3) of (x, y, yaw), got shape (4, 2)"),
 ])
 def test_bad_input_messages(talos, call, message):
     terrain = gen.plane(4.0, 0.05)

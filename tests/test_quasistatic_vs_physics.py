@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from tracktrav.pipeline import assess_many
-from tracktrav.quasistatic import assess_batch
 from tracktrav.robot.model import RobotModel
 from tracktrav.terrain import generators as gen
 
@@ -33,16 +32,12 @@ def differences():
     rows = []
     for terrain, states in suite():
         p = assess_many(terrain, robot, states, method="physics", workers=1)
-        q = assess_batch(terrain, robot, states)
+        q = assess_many(terrain, robot, states, method="quasistatic")
         assert p.valid.all() and q.valid.all()
         assert q.converged.all()
         rows.append(np.column_stack([np.degrees(np.abs(p.roll - q.roll)), np.degrees(np.abs(p.pitch - q.pitch)),
                                      np.abs(p.z - q.z), np.abs(p.O - q.O), np.abs(p.G - q.G)]))
     return np.vstack(rows)
-
-
-def test_suite_is_large_enough(differences):
-    assert len(differences) == 30
 
 
 def test_angle_targets(differences):

@@ -18,7 +18,7 @@ from .costs import angle_stability, ground_clearance, orientation_cost
 from .errors import InputError, TracktravError
 from .options import AssessOptions
 from .progress import ProgressBar
-from .result import Assessment, BatchAssessment
+from .result import Assessment, BatchAssessment, StableState
 from .robot.model import RobotModel
 from .terrain.dem import Terrain
 
@@ -64,7 +64,7 @@ def assess(terrain: Terrain, robot: RobotModel, x, y, yaw, *, method: str = "phy
 
     Returns
     -------
-    Assessment
+    Assessment, with its ``status`` (`tracktrav.result.STATUSES`) and ``reason``.
 
     Raises
     ------
@@ -75,35 +75,61 @@ def assess(terrain: Terrain, robot: RobotModel, x, y, yaw, *, method: str = "phy
     """
     options = _check_inputs(terrain, robot, method, options)
     x, y, yaw = (check_finite_float(v, name) for v, name in ((x, "x"), (y, "y"), (yaw, "yaw")))
+    t0 = time.perf_counter()
     if method == "quasistatic":
         from . import quasistatic
 
-        return quasistatic.assess_one(terrain, robot, x, y, yaw, options)
-    return _assess_physics(terrain, robot, x, y, yaw, options)
+        state, _ = quasistatic.stable_state(terrain, robot, x, y, yaw, options)
+    else:
+        from .physics import stable_state
+
+        state = stable_state(terrain, robot, x, y, yaw, options)
+    return assessment_from_state(state, robot, options, method, (x, y, yaw), t0)
+
+
+def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOptions, method: str, path,
+                          t_start: float | None = None) -> Assessment:
+    """The one place a `StableState` becomes an `Assessment`: the costs G, O, A of that state.
+
+    Parameters
+    ----------
+    s : StableState; robot : RobotModel; options : AssessOptions (weights of O)
+    method : the stabiliser that gave ``s``; path : the prescribed (x, y, yaw).
+    t_start : perf_counter at the start of the query (for ``timings["total"]``).
+    """
+    t0 = time.perf_counter()
+    G = ground_clearance(s.underside, s.vicinity) if len(s.underside) else float("nan")
+    t1 = time.perf_counter()
+    O = float(orientation_cost(s.roll, s.pitch, s.dyaw, weights_of(robot, options))) if np.isfinite(s.roll) \
+        else float("nan")
+    t2 = time.perf_counter()
+    stability = angle_stability(s.contacts, s.com) if len(s.contacts) else None
+    t3 = time.perf_counter()
+    A = float(stability.A) if stability is not None else float("nan")
+    status, reason = s.status, s.reason
+    if status == "rest" and A > 1.0:
+        status, reason = "tipped_over", "tipped over: the centre of mass is outside the support polygon (A > 1)"
+    timings = dict(s.timings)
+    timings.update(G=(t1 - t0) * 1e3, O=(t2 - t1) * 1e3, A=(t3 - t2) * 1e3,
+                   total=(t3 - (t_start if t_start is not None else t0)) * 1e3)
+    return Assessment(
+        method=method, x=s.x, y=s.y, z=s.z, roll=s.roll, pitch=s.pitch, yaw=s.yaw,
+        x_path=path[0], y_path=path[1], yaw_path=path[2], dx=s.dx, dy=s.dy, dyaw=s.dyaw,
+        bogie_angles=s.bogie_angles, flipper_names=tuple(f.name for f in robot.flippers),
+        flipper_angles=s.flipper_angles, flipper_in_contact=s.flipper_in_contact,
+        flipper_at_limit=s.flipper_at_limit, contacts=s.contacts,
+        support_polygon=stability.polygon if stability is not None else np.zeros((0, 3)),
+        tipover_angles=stability.angles if stability is not None else np.zeros(0), com=s.com, G=float(G), O=O,
+        A=A, converged=s.converged, steps=s.steps, drift_modelled=method == "physics", timings=timings,
+        speed_history=s.speed_history, stages=s.stages, status=status, reason=reason)
 
 
 def _assess_physics(terrain, robot, x, y, yaw, options) -> Assessment:
     from .physics import stable_state
 
-    t_start = time.perf_counter()
-    s = stable_state(terrain, robot, x, y, yaw, options)
     t0 = time.perf_counter()
-    G = ground_clearance(s.underside, s.vicinity)
-    t1 = time.perf_counter()
-    O = float(orientation_cost(s.roll, s.pitch, s.dyaw, weights_of(robot, options)))
-    t2 = time.perf_counter()
-    stability = angle_stability(s.contacts, s.com)
-    t3 = time.perf_counter()
-    timings = dict(s.timings)
-    timings.update(G=(t1 - t0) * 1e3, O=(t2 - t1) * 1e3, A=(t3 - t2) * 1e3, total=(t3 - t_start) * 1e3)
-    return Assessment(
-        method="physics", x=s.x, y=s.y, z=s.z, roll=s.roll, pitch=s.pitch, yaw=s.yaw,
-        x_path=x, y_path=y, yaw_path=yaw, dx=s.dx, dy=s.dy, dyaw=s.dyaw, bogie_angles=s.bogie_angles,
-        flipper_names=tuple(f.name for f in robot.flippers), flipper_angles=s.flipper_angles,
-        flipper_in_contact=s.flipper_in_contact, flipper_at_limit=s.flipper_at_limit, contacts=s.contacts,
-        support_polygon=stability.polygon, tipover_angles=stability.angles, com=s.com, G=float(G), O=O,
-        A=float(stability.A), converged=s.converged, steps=s.steps, drift_modelled=True, timings=timings,
-        speed_history=s.speed_history, stages=s.stages)
+    return assessment_from_state(stable_state(terrain, robot, x, y, yaw, options), robot, options, "physics",
+                                 (x, y, yaw), t0)
 
 
 def _physics_chunk(args):
@@ -136,9 +162,7 @@ def assess_many(terrain: Terrain, robot: RobotModel, states, *, method: str = "p
     options = _check_inputs(terrain, robot, method, options)
     states = check_states(states)
     if method == "quasistatic":
-        from . import quasistatic
-
-        return quasistatic.assess_batch(terrain, robot, states, options)
+        return _batch_quasistatic(terrain, robot, states, options)
     batch = BatchAssessment.empty("physics", states, [f.name for f in robot.flippers], len(robot.bogie_tracks),
                                   drift_modelled=True)
     finite = np.isfinite(states).all(axis=1)
@@ -166,3 +190,35 @@ def _collect(batch: BatchAssessment, results, bar) -> None:
             else:
                 batch.set_row(i, result)
         bar.update(len(chunk))
+
+
+def _batch_quasistatic(terrain, robot, states, options) -> BatchAssessment:
+    """The quasi-static batch (costs fused in the kernel) as a `BatchAssessment`."""
+    from . import quasistatic
+
+    b = quasistatic.stable_states(terrain, robot, states, options)
+    batch = BatchAssessment.empty("quasistatic", states, tuple(f.name for f in robot.flippers),
+                                  len(robot.bogie_tracks), drift_modelled=False)
+    status = b.status
+    has = np.isfinite(b.z)
+    nan = np.where(has, 0.0, np.nan)
+    batch.x[:] = states[:, 0] + nan
+    batch.y[:] = states[:, 1] + nan
+    batch.yaw[:] = states[:, 2] + nan
+    for name in ("z", "roll", "pitch", "G", "O", "A"):
+        getattr(batch, name)[:] = getattr(b, name)
+    for name in ("dx", "dy", "dyaw"):
+        getattr(batch, name)[:] = nan
+    batch.com[:] = b.com
+    batch.bogie_angles[:] = b.bogie_angles
+    batch.flipper_angles[:] = b.flipper_angles
+    batch.flipper_in_contact[:] = (b.flipper_flag == 1) & has[:, None]
+    batch.flipper_at_limit[:] = (b.flipper_flag == 2) & has[:, None]
+    batch.converged[:] = np.array([s != "not_converged" for s in status], dtype=bool) & has
+    batch.steps[:] = b.steps
+    batch.valid[:] = has
+    batch.reason = b.reason
+    batch.status = status
+    batch.contacts = [c if h else np.zeros((0, 3)) for c, h in zip(b.contacts, has)]
+    batch.timings = {"total": np.full(len(states), b.seconds * 1e3 / max(len(states), 1))}
+    return batch

@@ -22,6 +22,61 @@ def json_ready(value):
     return value
 
 
+#: what became of a prescribed state (`Assessment.status`); anything but "rest" is not traversable.
+STATUSES = {
+    "rest": "the robot came to rest",
+    "not_converged": "the stabiliser reached its step cap before the robot was at rest",
+    "tipped_over": "the robot turned past 75 deg of roll or pitch, or its centre of mass left the support polygon",
+    "left_terrain": "a part of the robot left the known terrain during the solve",
+}
+
+
+@dataclass
+class StableState:
+    """The stable state in world coordinates, before costs: what both stabilisers return.
+
+    Attributes
+    ----------
+    x, y, z, roll, pitch, yaw : final pose of the base frame, metres and radians.
+    dx, dy, dyaw : drift from the prescribed state, metres and radians (0 without dynamics).
+    bogie_angles : ndarray (n_bogies,), radians. flipper_angles : ndarray (n,), radians;
+    flipper_in_contact, flipper_at_limit : ndarray (n,), bool.
+    contacts : ndarray (K, 3), world, metres. com : ndarray (3,), world, metres.
+    underside : ndarray (P, 3), world samples of the base's terrain-facing surfaces (for G).
+    vicinity : the Terrain that G measures against.
+    status, reason : one of `STATUSES`, and a one-line reason when it is not "rest".
+    converged : the stabiliser met its own tolerance; steps : its steps (simulation steps or
+        support-solve iterations).
+    speed_history : ndarray (steps, 2); timings : milliseconds per stage; stages : snapshots
+        (physics only).
+    """
+
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+    dx: float
+    dy: float
+    dyaw: float
+    bogie_angles: np.ndarray
+    flipper_angles: np.ndarray
+    flipper_in_contact: np.ndarray
+    flipper_at_limit: np.ndarray
+    contacts: np.ndarray
+    com: np.ndarray
+    underside: np.ndarray
+    vicinity: object
+    converged: bool
+    steps: int
+    status: str = "rest"
+    reason: str = ""
+    speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    timings: dict = field(default_factory=dict)
+    stages: tuple = ()
+
+
 def _list3(points) -> list[list[float]]:
     return [[float(v) for v in p] for p in np.asarray(points, dtype=float).reshape(-1, 3)]
 
@@ -51,6 +106,7 @@ class Assessment:
     speed_history : ndarray (steps, 2) of the chassis's linear (m/s) and angular (rad/s) speed.
     stages : snapshots of Algorithms 1 and 2 (`tracktrav.physics.Snapshot`, the paper's Fig. 4);
         empty for the quasi-static method. Not part of the JSON.
+    status, reason : one of `STATUSES` and, when it is not "rest", a one-line reason.
     """
 
     method: str
@@ -84,6 +140,8 @@ class Assessment:
     timings: dict[str, float] = field(default_factory=dict)
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     stages: tuple = ()
+    status: str = "rest"
+    reason: str = ""
 
     def to_dict(self) -> dict:
         """The public JSON contract of `tracktrav assess --json` (add keys, never rename).
@@ -92,6 +150,8 @@ class Assessment:
         """
         return json_ready({
             "method": self.method,
+            "status": self.status,
+            "reason": self.reason,
             "converged": bool(self.converged),
             "steps": int(self.steps),
             "drift_modelled": bool(self.drift_modelled),
@@ -128,7 +188,8 @@ class BatchAssessment:
     flipper_in_contact, flipper_at_limit : ndarray (N, n), bool.
     bogie_angles : ndarray (N, n_bogies), radians. com : ndarray (N, 3).
     converged : ndarray (N,), bool. steps : ndarray (N,), int.
-    valid : ndarray (N,), bool. reason : list of N strings ("" when valid).
+    valid : ndarray (N,), bool: the row holds a stable state (any status); reason : list of N
+        strings ("" for a rest). status : list of N strings, one of `STATUSES` or "invalid".
     contacts : list of N arrays (K_i, 3).
     drift_modelled : bool.
     timings : dict stage -> ndarray (N,), milliseconds (physics), or totals for the batch.
@@ -161,6 +222,7 @@ class BatchAssessment:
     contacts: list[np.ndarray]
     drift_modelled: bool
     timings: dict[str, np.ndarray] = field(default_factory=dict)
+    status: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.states)
@@ -176,7 +238,8 @@ class BatchAssessment:
                    flipper_in_contact=np.zeros((n, k), bool), flipper_at_limit=np.zeros((n, k), bool),
                    bogie_angles=nan(n, n_bogies), com=nan(n, 3), converged=np.zeros(n, bool),
                    steps=np.zeros(n, np.int64), valid=np.zeros(n, bool), reason=["not computed"] * n,
-                   contacts=[np.zeros((0, 3)) for _ in range(n)], drift_modelled=drift_modelled)
+                   contacts=[np.zeros((0, 3)) for _ in range(n)], drift_modelled=drift_modelled,
+                   status=["invalid"] * n)
 
     def set_row(self, i: int, a: Assessment) -> None:
         """Store one `Assessment` as row ``i``."""
@@ -190,7 +253,8 @@ class BatchAssessment:
         self.converged[i] = a.converged
         self.steps[i] = a.steps
         self.valid[i] = True
-        self.reason[i] = ""
+        self.reason[i] = a.reason
+        self.status[i] = a.status
         self.contacts[i] = a.contacts
         for stage, ms in a.timings.items():
             self.timings.setdefault(stage, np.full(len(self), np.nan))[i] = ms

@@ -176,7 +176,7 @@ def _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_ma
 def directed_hausdorff_surface(points, heights, origin_x, origin_y, resolution, max_radius=np.inf):
     """Directed Hausdorff distance from ``points`` to the triangulated DEM surface (numba kernel).
 
-    Callable from Python and from other ``numba.njit`` code (serial; no allocation). Two passes:
+    Callable from Python and from other ``numba.njit`` code (serial; one scratch array). Two passes:
     the sample with the largest vertical gap to the surface is searched exactly first; every
     sample whose vertical gap (an upper bound of its distance) is no larger than the running
     supremum is then skipped, the others searched with early exit.
@@ -201,25 +201,24 @@ def directed_hausdorff_surface(points, heights, origin_x, origin_y, resolution, 
     if n_points == 0 or rows < 2 or cols < 2:
         return np.nan
     r_max2 = max_radius * max_radius
+    upper2 = np.empty(n_points)  # each sample's squared vertical gap, an upper bound of its distance
     first = 0
-    first_gap = -1.0
     for p in range(n_points):
         px, py, pz = points[p, 0], points[p, 1], points[p, 2]
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
             return np.nan
-        u2 = _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2)
-        if u2 > first_gap:
-            first_gap = u2
+        upper2[p] = _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2)
+        if upper2[p] > upper2[first]:
             first = p
     sup2 = _min_surface_dist2(points[first, 0], points[first, 1], points[first, 2], heights, origin_x, origin_y,
                               resolution, r_max2, -1.0)
     if sup2 == np.inf:
         return np.nan
     for p in range(n_points):
-        px, py, pz = points[p, 0], points[p, 1], points[p, 2]
-        if _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2) <= sup2:
+        if upper2[p] <= sup2:
             continue
-        best2 = _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, sup2)
+        best2 = _min_surface_dist2(points[p, 0], points[p, 1], points[p, 2], heights, origin_x, origin_y,
+                                   resolution, r_max2, sup2)
         if best2 == np.inf:
             return np.nan
         if best2 > sup2:

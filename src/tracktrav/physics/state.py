@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ..result import StableState
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
@@ -36,34 +37,6 @@ class Snapshot:
     yaw: float
     bogie_angles: np.ndarray
     flipper_angles: np.ndarray
-
-
-@dataclass
-class StableState:
-    """The stable state in world coordinates, before costs."""
-
-    x: float
-    y: float
-    z: float
-    roll: float
-    pitch: float
-    yaw: float
-    dx: float
-    dy: float
-    dyaw: float
-    bogie_angles: np.ndarray
-    flipper_angles: np.ndarray
-    flipper_in_contact: np.ndarray
-    flipper_at_limit: np.ndarray
-    contacts: np.ndarray        # (K, 3) world
-    com: np.ndarray             # (3,) world
-    underside: np.ndarray       # (P, 3) world samples of the robot base facing the terrain
-    vicinity: Terrain           # the DEM patch around the robot
-    converged: bool
-    steps: int
-    speed_history: np.ndarray
-    timings: dict
-    stages: tuple[Snapshot, ...]  # the paper's Fig. 4: Algorithm 1 initial/intermediate/final, then Algorithm 2's
 
 
 _UNDERSIDE: dict = {}
@@ -112,6 +85,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         bid = scene.body_ids[body]
         underside[mask] = points[mask] @ d.xmat[bid].reshape(3, 3).T + d.xpos[bid]
     stages = _stages(scene, patch, settled, art, options.timestep)
+    status, reason = _status(settled, roll, pitch, float(position[2]), terrain, options)
     return StableState(
         x=float(position[0]), y=float(position[1]), z=float(position[2]), roll=roll, pitch=pitch, yaw=yaw_final,
         dx=float(position[0] - x), dy=float(position[1] - y), dyaw=float(wrap_angle(yaw_final - yaw)),
@@ -120,7 +94,26 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         contacts=patch.frame.to_world(contacts), com=patch.frame.to_world(d.subtree_com[chassis]),
         underside=patch.frame.to_world(underside), vicinity=patch.terrain,
         converged=settled.converged, steps=settled.steps, speed_history=settled.speed_history,
+        status=status, reason=reason,
         timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3}, stages=stages)
+
+
+#: a roll or pitch past this (rad) is a robot that turned over (the quasi-static solver's limit too).
+TIP_ANGLE = np.radians(75.0)
+#: a base this far (m) below the lowest known ground has fallen off the simulated patch.
+FALL_DEPTH = 0.3
+
+
+def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, options) -> tuple[str, str]:
+    """(status, reason) of a physics settle (see `tracktrav.result.STATUSES`)."""
+    if max(abs(roll), abs(pitch)) > TIP_ANGLE:
+        return "tipped_over", (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
+                               f"(limit {np.degrees(TIP_ANGLE):.0f} deg)")
+    if z < float(np.nanmin(terrain.heights)) - FALL_DEPTH:
+        return "left_terrain", f"left the terrain: the base fell to z = {z:.2f} m, below the known ground"
+    if not settled.converged:
+        return "not_converged", f"not converged: still moving after {settled.steps} steps (the cap)"
+    return "rest", ""
 
 
 def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:

@@ -1,7 +1,7 @@
-"""The fast quasi-static stabiliser (`method="quasistatic"`): rest pose by minimum potential energy
-without penetration, flippers by Algorithm 2 solved geometrically, costs G, O, A; batched and
-compiled (numba, parallel). See docs/quasistatic.md."""
+"""The fast quasi-static stabiliser (`method="quasistatic"`): the rest pose as the lowest potential
+energy without penetration (an exact support solve), flippers by Algorithm 2 solved geometrically,
+costs G, O, A fused in the kernel; compiled (numba, parallel). See docs/quasistatic.md."""
 
-from .solver import assess_batch, assess_one
+from .solver import QuasiStaticBatch, stable_state, stable_states
 
-__all__ = ["assess_one", "assess_batch"]
+__all__ = ["QuasiStaticBatch", "stable_state", "stable_states"]

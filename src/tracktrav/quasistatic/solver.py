@@ -1,209 +1,238 @@
-"""Public entry points of the quasi-static stabiliser: `assess_one` and `assess_batch`.
+"""Public entry points of the quasi-static stabiliser: `stable_state` (one) and `stable_states` (many).
 
-Both run the same compiled kernel (`tracktrav.quasistatic.kernel`), so a batch row equals the
-single answer for that state bit for bit (for the same sampling).
+Both run the same compiled kernel (`tracktrav.quasistatic._kernel.solve_batch`) with the same
+sampling: a single state is a batch of one, so a batch row equals the single answer bit for bit.
+`tracktrav.pipeline` turns their results into assessments.
 """
 
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .._checks import check_finite_float, check_states
 from ..costs.orientation import check_weights
 from ..errors import InputError
 from ..options import AssessOptions
-from ..result import Assessment, BatchAssessment
+from ..result import StableState
+from ..robot.compiled import CompiledRobot, compile_robot
+from ..robot.geometry import body_poses
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
-from . import kernel as K
-from .samples import FINENESS, solver_arrays
-from ..costs.stability import angle_stability
+from ..terrain.surface import TerrainGrid, grid_from_heights
+from ..transforms import matrix_from_rpy
+from . import _kernel as K
+from ._support import TIP_ANGLE
 
 METHOD = "quasistatic"
-#: Levenberg-Marquardt iteration cap of the pose solve (past it: converged = False).
-MAX_ITER = 200
-#: underside spacing (m) of G with ``sampling="coarse"`` (G's cost grows fast with its samples; the
-#: difference to the 0.02 m default is checked in tests/test_quasistatic_solver.py).
-COARSE_CLEARANCE_SPACING = 0.04
-#: contacts kept per state by `assess_batch` (support-polygon vertices; more are truncated).
-BATCH_MAX_CONTACTS = 64
+#: cap on the support solve's QP steps (past it: status "not_converged").
+MAX_ITER = 60
+#: contacts kept per state by `stable_states` (a state on flat ground has about 110).
+MAX_CONTACTS = 256
+#: states per call of the compiled batch (bounds the contact buffers: 8192 x 256 x 3 floats).
+CHUNK = 8192
+
+#: one-line reasons per kernel status (the empty string for a rest)
+REASONS = {
+    K.S_REST: "",
+    K.S_NOT_CONVERGED: f"not converged: the support solve reached its cap of {MAX_ITER} steps",
+    K.S_TIPPED: (f"tipped over: roll or pitch past {math.degrees(TIP_ANGLE):.0f} deg, or the centre of mass "
+                 "outside the support polygon (A > 1)"),
+    K.S_LEFT_TERRAIN: "left the terrain: a part of the robot reached unknown terrain during the solve",
+    K.S_OFF_MAP: "off map: the robot's reach (plus a cell and a half) extends beyond the terrain",
+    K.S_UNKNOWN: "unknown terrain: NaN cells within the robot's reach",
+    K.S_NON_FINITE: "non-finite state: x, y and yaw must be finite numbers",
+}
+#: the kernel statuses that are results (the others are invalid states)
+RESULTS = (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED, K.S_LEFT_TERRAIN)
 
 
-_TABLES: dict = {}
+@dataclass
+class QuasiStaticBatch:
+    """Stable states and fused costs of N prescribed states (NaN where ``code`` says why not).
+
+    Attributes
+    ----------
+    states : ndarray (N, 3). z, roll, pitch : ndarray (N,), metres and radians.
+    bogie_angles : (N, nb); flipper_angles : (N, nf) radians; flipper_flag : (N, nf) int8
+        (1 in contact, 2 at its limit). com : (N, 3) metres. G, O, A : (N,), the fused costs.
+    code : (N,) int64 kernel status (`REASONS`); steps : (N,) support-solve steps.
+    contacts : list of N arrays (K_i, 3), or None when not kept. seconds : wall time of the batch.
+    """
+
+    states: np.ndarray
+    z: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    bogie_angles: np.ndarray
+    flipper_angles: np.ndarray
+    flipper_flag: np.ndarray
+    com: np.ndarray
+    G: np.ndarray
+    O: np.ndarray
+    A: np.ndarray
+    code: np.ndarray
+    steps: np.ndarray
+    contacts: list | None
+    seconds: float
+
+    @property
+    def status(self) -> list[str]:
+        """Public status per state: one of `tracktrav.result.STATUSES`, or "invalid"."""
+        names = {K.S_REST: "rest", K.S_NOT_CONVERGED: "not_converged", K.S_TIPPED: "tipped_over",
+                 K.S_LEFT_TERRAIN: "left_terrain"}
+        return [names.get(int(c), "invalid") for c in self.code]
+
+    @property
+    def reason(self) -> list[str]:
+        return [REASONS[int(c)] for c in self.code]
 
 
-def _terrain_tables(terrain: Terrain):
-    """`kernel.terrain_tables` of a terrain, cached while the same heights array is in use."""
+_GRIDS: dict = {}
+
+
+def terrain_grid(terrain: Terrain) -> TerrainGrid:
+    """The `TerrainGrid` of a terrain, cached while the same heights array is in use."""
     key = id(terrain.heights)
-    hit = _TABLES.get(key)
+    hit = _GRIDS.get(key)
     if hit is not None and hit[0] is terrain.heights:
         return hit[1]
-    sat, blocks = K.terrain_tables(terrain.heights)
-    tables = (sat, blocks / terrain.resolution)
-    if len(_TABLES) > 8:
-        _TABLES.clear()
-    _TABLES[key] = (terrain.heights, tables)
-    return tables
+    grid = grid_from_heights(terrain.heights, terrain.origin, terrain.resolution)
+    if len(_GRIDS) > 8:
+        _GRIDS.clear()
+    _GRIDS[key] = (terrain.heights, grid)
+    return grid
 
 
-def _check_inputs(terrain, robot, options):
+def _check(terrain, robot, options) -> AssessOptions:
     if not isinstance(terrain, Terrain):
         raise InputError(f"terrain must be a tracktrav Terrain, got {type(terrain).__name__}")
     if not isinstance(robot, RobotModel):
-        raise InputError(f"robot must be a tracktrav RobotModel, got {type(robot).__name__}")
+        raise InputError(f"robot must be a tracktrav Robot, got {type(robot).__name__}")
     if options is None:
-        options = AssessOptions()
+        return AssessOptions()
     if not isinstance(options, AssessOptions):
         raise InputError(f"options must be a tracktrav AssessOptions or None, got {type(options).__name__}")
     return options
 
 
-def _check_sampling(sampling: str) -> str:
-    if sampling not in FINENESS:
-        raise InputError(f"sampling must be one of {', '.join(sorted(FINENESS))}, got {sampling!r}")
-    return sampling
-
-
-def _clearance_spacing(options, sampling: str) -> float:
-    """Underside sample spacing of G: the option's, at least `COARSE_CLEARANCE_SPACING` when coarse."""
-    if sampling == "coarse":
-        return max(float(options.clearance_spacing), COARSE_CLEARANCE_SPACING)
-    return float(options.clearance_spacing)
-
-
-def _run(terrain, robot, states, options, sampling, hull_only, kmax):
-    arrays = solver_arrays(robot, sampling, _clearance_spacing(options, sampling))
-    weights = np.asarray(check_weights(options.weights if options.weights is not None else robot.cost_weights))
+def _kernel_options(robot: RobotModel, options: AssessOptions) -> np.ndarray:
+    w = options.weights if options.weights is not None else robot.cost_weights
+    weights = check_weights(w)
     tol = options.flipper_tolerance
-    flip_tol = -1.0 if tol is None else float(tol)
-    n, nb, nf = len(states), len(robot.bogie_tracks), robot.n_flippers
-    out = dict(
-        out_f=np.full((n, K.N_FLOAT), np.nan), out_bogie=np.full((n, nb), np.nan),
-        out_flip=np.full((n, nf), np.nan), out_flag=np.zeros((n, nf), np.int8),
-        contacts=np.zeros((n, kmax, 3)), n_contacts=np.zeros(n, np.int64), codes=np.zeros(n, np.int64),
-        iters=np.zeros(n, np.int64), conv=np.zeros(n, np.bool_))
-    sat, blocks = _terrain_tables(terrain)
-    K.solve_batch(np.ascontiguousarray(states, dtype=np.float64), terrain.heights, sat, blocks, K.SLOPE_BLOCK,
-                  float(terrain.origin[0]), float(terrain.origin[1]), float(terrain.resolution), float(robot.reach),
-                  *arrays.kernel_args(), weights, flip_tol, MAX_ITER, hull_only, *out.values())
-    return out, arrays
+    return np.array([*weights, -1.0 if tol is None else float(tol), float(MAX_ITER)])
 
 
-def assess_one(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float,
-               options: AssessOptions | None = None, *, sampling: str = "fine") -> Assessment:
-    """The quasi-static stable state of ``robot`` at (x, y, yaw) on ``terrain`` and its costs.
-
-    Parameters
-    ----------
-    terrain : Terrain
-    robot : RobotModel
-    x, y : float, metres; yaw : float, radians. The prescribed state s_path.
-    options : AssessOptions, optional
-        Reads ``flipper_tolerance`` (bisection of each flipper's contact angle), ``clearance_spacing``
-        (underside samples of G) and ``weights`` (of O). The physics fields do not apply.
-    sampling : ``"fine"`` (default) or ``"coarse"``: spacing of the contact samples (see
-        `tracktrav.quasistatic.samples.FINENESS`); coarse also spaces G's underside samples at
-        least `COARSE_CLEARANCE_SPACING` apart.
-
-    Returns
-    -------
-    Assessment with ``method="quasistatic"``, ``drift_modelled=False`` and zero drift; ``steps`` are
-    the pose solver's iterations and ``converged`` whether it met its step tolerance.
-
-    Raises
-    ------
-    InputError
-        For a bad argument, or a state whose footprint is off the map or on unknown cells (the
-        batch marks those invalid instead).
-    """
-    options = _check_inputs(terrain, robot, options)
-    sampling = _check_sampling(sampling)
-    x, y, yaw = (check_finite_float(v, name) for v, name in ((x, "x"), (y, "y"), (yaw, "yaw")))
-    t0 = time.perf_counter()
-    arrays = solver_arrays(robot, sampling, _clearance_spacing(options, sampling))
-    kmax = len(arrays.pv) + len(arrays.fpts)
-    out, arrays = _run(terrain, robot, np.array([[x, y, yaw]]), options, sampling, False, kmax)
-    ms = (time.perf_counter() - t0) * 1e3
-    code = int(out["codes"][0])
-    if code != K.OK:
-        raise InputError(f"state (x={x:.3f}, y={y:.3f}, yaw={np.degrees(yaw):.1f} deg) cannot be assessed: "
-                         f"{K.REASONS[code]}")
-    f = out["out_f"][0]
-    contacts = out["contacts"][0, :out["n_contacts"][0]].copy()
-    com = f[K.COM_X:K.COM_Z + 1].copy()
-    stab = angle_stability(contacts, com) if len(contacts) else None
-    polygon = stab.polygon if stab is not None else np.zeros((0, 3))
-    angles = stab.angles if stab is not None else np.zeros(0)
-    flags = out["out_flag"][0]
-    return Assessment(
-        method=METHOD, x=x, y=y, z=float(f[K.Z]), roll=float(f[K.ROLL]), pitch=float(f[K.PITCH]), yaw=yaw,
-        x_path=x, y_path=y, yaw_path=yaw, dx=0.0, dy=0.0, dyaw=0.0,
-        bogie_angles=out["out_bogie"][0].copy(), flipper_names=tuple(fl.name for fl in robot.flippers),
-        flipper_angles=out["out_flip"][0].copy(), flipper_in_contact=(flags == 1),
-        flipper_at_limit=(flags == 2), contacts=contacts, support_polygon=polygon, tipover_angles=angles,
-        com=com, G=float(f[K.G_COST]), O=float(f[K.O_COST]), A=float(f[K.A_COST]),
-        converged=bool(out["conv"][0]), steps=int(out["iters"][0]), drift_modelled=False,
-        timings={"total": ms})
+def _vertex_capacity(compiled: CompiledRobot, resolution: float) -> int:
+    """Rows of the vertex buffer: every cell within the base radius, once per primitive."""
+    cells = (2.0 * compiled.arrays.base_radius / resolution + 3.0) ** 2
+    return int(cells * len(compiled.arrays.prim_kind)) + 1
 
 
-def assess_batch(terrain: Terrain, robot: RobotModel, states, options: AssessOptions | None = None, *,
-                 sampling: str = "coarse", keep_contacts: bool = True) -> BatchAssessment:
-    """Quasi-static assessments of many states in one compiled, parallel pass.
+def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOptions | None = None, *,
+                  keep_contacts: bool = True) -> QuasiStaticBatch:
+    """Quasi-static stable states and costs of many prescribed states, in compiled parallel chunks.
 
     Parameters
     ----------
     terrain : Terrain
     robot : RobotModel
     states : array_like of shape (N, 3): (x, y, yaw) rows, metres and radians.
-    options : AssessOptions, optional (see `assess_one`).
-    sampling : ``"coarse"`` (default: the batch mode, about 2.5 x fewer contact samples and G's
-        underside samples at least `COARSE_CLEARANCE_SPACING` apart) or ``"fine"`` (as `assess_one`).
-    keep_contacts : when True, ``contacts[i]`` holds state i's support-polygon contact points
-        (the 2D convex hull of its contacts seen from above, counter-clockwise, at most
-        `BATCH_MAX_CONTACTS`); when False every entry is empty (faster for large maps).
+    options : AssessOptions, optional. Reads ``flipper_tolerance`` (None: the paper's plain
+        increments; a number: the exact first-contact angle), ``clearance_spacing`` (G's underside
+        samples) and ``weights`` (of O). The physics fields do not apply.
+    keep_contacts : keep every state's contact points (at most `MAX_CONTACTS`).
 
     Returns
     -------
-    BatchAssessment with ``method="quasistatic"``; rows whose footprint is off the map, on unknown
-    cells, or whose state is not finite have ``valid=False``, NaN values and a ``reason``. The
-    batch itself never fails for a bad state. ``timings["total"]`` is the batch's wall time per
-    state, milliseconds.
+    QuasiStaticBatch. A state off the map, on unknown cells or not finite gets its code and NaN
+    values; the batch never fails for one state.
     """
-    options = _check_inputs(terrain, robot, options)
-    sampling = _check_sampling(sampling)
+    options = _check(terrain, robot, options)
     states = check_states(states)
+    compiled = compile_robot(robot, float(options.clearance_spacing))
+    grid = terrain_grid(terrain)
+    opts = _kernel_options(robot, options)
+    cap = _vertex_capacity(compiled, terrain.resolution)
+    n, nb, nf = len(states), compiled.n_bogies, compiled.n_flippers
+    k_keep = MAX_CONTACTS if keep_contacts else 0
+    out_f = np.full((n, K.N_FLOAT), np.nan)
+    bogie, flip = np.full((n, nb), np.nan), np.full((n, nf), np.nan)
+    flag = np.zeros((n, nf), np.int8)
+    code, steps = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    contacts = [] if keep_contacts else None
+    n_chunks = 8 * numba.get_num_threads()
     t0 = time.perf_counter()
-    kmax = BATCH_MAX_CONTACTS if keep_contacts else 1
-    out, _ = _run(terrain, robot, states, options, sampling, True, kmax)
-    n = len(states)
-    batch = BatchAssessment.empty(METHOD, states, tuple(f.name for f in robot.flippers),
-                                  len(robot.bogie_tracks), drift_modelled=False)
-    codes = out["codes"]
-    valid = codes == K.OK
-    f = out["out_f"]
-    nan = np.where(valid, 0.0, np.nan)
-    batch.x[:] = states[:, 0] + nan
-    batch.y[:] = states[:, 1] + nan
-    batch.yaw[:] = states[:, 2] + nan
-    for name, col in (("z", K.Z), ("roll", K.ROLL), ("pitch", K.PITCH), ("G", K.G_COST), ("O", K.O_COST),
-                      ("A", K.A_COST)):
-        getattr(batch, name)[:] = f[:, col] + nan
-    for name in ("dx", "dy", "dyaw"):
-        getattr(batch, name)[:] = nan
-    batch.com[:] = f[:, K.COM_X:K.COM_Z + 1] + nan[:, None]
-    batch.bogie_angles[:] = out["out_bogie"] + nan[:, None]
-    batch.flipper_angles[:] = out["out_flip"] + nan[:, None]
-    batch.flipper_in_contact[:] = (out["out_flag"] == 1) & valid[:, None]
-    batch.flipper_at_limit[:] = (out["out_flag"] == 2) & valid[:, None]
-    batch.converged[:] = out["conv"] & valid
-    batch.steps[:] = out["iters"]
-    batch.valid[:] = valid
-    batch.reason = [K.REASONS[int(c)] for c in codes]
-    if keep_contacts:
-        buf, nc = out["contacts"], out["n_contacts"]
-        batch.contacts = [buf[i, :nc[i]] for i in range(n)]
-    ms = (time.perf_counter() - t0) * 1e3
-    batch.timings = {"total": np.full(n, ms / max(n, 1))}
-    return batch
+    for lo in range(0, n, CHUNK):
+        hi = min(n, lo + CHUNK)
+        buf = np.zeros((hi - lo, k_keep, 3))
+        counts = np.zeros((hi - lo, 2), np.int64)
+        out = (out_f[lo:hi], bogie[lo:hi], flip[lo:hi], flag[lo:hi], buf, counts, code[lo:hi], steps[lo:hi])
+        K.solve_batch(compiled.arrays, grid, np.ascontiguousarray(states[lo:hi]), opts, cap, n_chunks, out)
+        if keep_contacts:
+            contacts.extend(buf[i, :counts[i, 0]].copy() for i in range(hi - lo))
+    seconds = time.perf_counter() - t0
+    has = np.isin(code, (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED))
+    nan = np.where(has, 0.0, np.nan)
+    return QuasiStaticBatch(
+        states=states, z=out_f[:, K.Z] + nan, roll=out_f[:, K.ROLL] + nan, pitch=out_f[:, K.PITCH] + nan,
+        bogie_angles=bogie + nan[:, None], flipper_angles=flip + nan[:, None], flipper_flag=flag,
+        com=out_f[:, K.COM_X:K.COM_Z + 1] + nan[:, None], G=out_f[:, K.G_COST] + nan,
+        O=out_f[:, K.O_COST] + nan, A=out_f[:, K.A_COST] + nan, code=code, steps=steps, contacts=contacts,
+        seconds=seconds)
+
+
+def underside_in_world(compiled: CompiledRobot, x, y, z, roll, pitch, yaw, bogie_angles) -> np.ndarray:
+    """G's underside samples (U, 3) of a compiled robot at a pose, world frame, metres."""
+    a = compiled.arrays
+    robot = compiled.robot
+    poses = body_poses(robot, bogie_angles)
+    names = ["chassis"] + [t.name for t in robot.bogie_tracks]
+    base = np.empty_like(a.under_pts)
+    for root, name in zip(range(-1, len(names) - 1), names):
+        sel = a.under_root == root
+        Rb, pb = poses[name]
+        base[sel] = a.under_pts[sel] @ Rb.T + pb
+    return base @ matrix_from_rpy(roll, pitch, yaw).T + np.array([x, y, z])
+
+
+def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float,
+                 options: AssessOptions | None = None) -> tuple[StableState, dict]:
+    """The quasi-static stable state of one prescribed (x, y, yaw): a batch of one.
+
+    Returns
+    -------
+    (StableState, fused): the state (drift 0: the base stays at the prescribed x, y, yaw) and the
+    kernel's own costs {"G", "O", "A"} for the pipeline to check against.
+
+    Raises
+    ------
+    InputError
+        For a bad argument, or a state off the map, on unknown cells or not finite (the batch
+        marks those invalid instead).
+    """
+    options = _check(terrain, robot, options)
+    x, y, yaw = (check_finite_float(v, name) for v, name in ((x, "x"), (y, "y"), (yaw, "yaw")))
+    t0 = time.perf_counter()
+    b = stable_states(terrain, robot, np.array([[x, y, yaw]]), options)
+    c = int(b.code[0])
+    if c not in RESULTS:
+        raise InputError(f"state (x={x:.3f}, y={y:.3f}, yaw={np.degrees(yaw):.1f} deg) cannot be assessed: "
+                         f"{REASONS[c]}")
+    compiled = compile_robot(robot, float(options.clearance_spacing))
+    flags = b.flipper_flag[0]
+    valid = c != K.S_LEFT_TERRAIN
+    underside = (underside_in_world(compiled, x, y, b.z[0], b.roll[0], b.pitch[0], yaw, b.bogie_angles[0])
+                 if valid else np.zeros((0, 3)))
+    state = StableState(
+        x=x, y=y, z=float(b.z[0]), roll=float(b.roll[0]), pitch=float(b.pitch[0]), yaw=yaw, dx=0.0, dy=0.0, dyaw=0.0,
+        bogie_angles=b.bogie_angles[0].copy(), flipper_angles=b.flipper_angles[0].copy(),
+        flipper_in_contact=flags == 1, flipper_at_limit=flags == 2, contacts=b.contacts[0],
+        com=b.com[0].copy(), underside=underside, vicinity=terrain, converged=c != K.S_NOT_CONVERGED,
+        steps=int(b.steps[0]), status=b.status[0], reason=b.reason[0],
+        timings={"stabilize": (time.perf_counter() - t0) * 1e3})
+    return state, {"G": float(b.G[0]), "O": float(b.O[0]), "A": float(b.A[0])}

@@ -1,8 +1,9 @@
-"""`Terrain`: a digital elevation map (DEM) with bilinear height and normal queries.
+"""`Terrain`: a digital elevation map (DEM) with height and normal queries on its triangulated surface.
 
 Conventions (DESIGN.md): ``heights[i, j]`` has row i along +y and column j along +x; cell (i, j)
 has its centre at ``(origin_x + j * resolution, origin_y + i * resolution)``; NaN marks an unknown
-cell. Heights between cell centres are bilinear in the four surrounding centres.
+cell. Between cell centres the surface is MuJoCo's height-field triangulation
+(`tracktrav.terrain.surface`), so every query sees the ground the physics sees.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ class Terrain:
         return fx, fy
 
     def height_at(self, x, y) -> np.ndarray:
-        """Bilinear height at world (x, y).
+        """Height of the DEM's surface (`tracktrav.terrain.surface`, MuJoCo's triangulation) at (x, y).
 
         Parameters
         ----------
@@ -105,40 +106,26 @@ class Terrain:
 
         Returns
         -------
-        ndarray of that shape, metres; NaN outside the grid or next to an unknown cell.
+        ndarray of that shape, metres; NaN outside the grid or on a triangle with an unknown corner.
         """
-        height, _, _ = self._bilinear(x, y)
-        return height
+        return self._surface(x, y)[..., 0]
 
     def gradient_at(self, x, y) -> tuple[np.ndarray, np.ndarray]:
-        """(dz/dx, dz/dy) of the bilinear surface at world (x, y); NaN where unknown."""
-        _, gx, gy = self._bilinear(x, y)
-        return gx, gy
+        """(dz/dx, dz/dy) of the triangulated surface at world (x, y); NaN where unknown."""
+        out = self._surface(x, y)
+        return out[..., 1], out[..., 2]
 
     def normal_at(self, x, y) -> np.ndarray:
-        """Upward unit normal of the bilinear surface, shape ``x.shape + (3,)``; NaN where unknown."""
+        """Upward unit normal of the triangulated surface, shape ``x.shape + (3,)``; NaN where unknown."""
         gx, gy = self.gradient_at(x, y)
         n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
-    def _bilinear(self, x, y):
-        rows, cols = self.shape
-        fx, fy = self._cell_coords(x, y)
-        inside = (fx >= 0) & (fx <= cols - 1) & (fy >= 0) & (fy <= rows - 1)
-        j0 = np.clip(np.floor(np.where(inside, fx, 0)).astype(np.int64), 0, cols - 2)
-        i0 = np.clip(np.floor(np.where(inside, fy, 0)).astype(np.int64), 0, rows - 2)
-        tx = np.where(inside, fx - j0, 0.0)
-        ty = np.where(inside, fy - i0, 0.0)
-        h = self.heights
-        h00, h01 = h[i0, j0], h[i0, j0 + 1]
-        h10, h11 = h[i0 + 1, j0], h[i0 + 1, j0 + 1]
-        height = (h00 * (1 - tx) + h01 * tx) * (1 - ty) + (h10 * (1 - tx) + h11 * tx) * ty
-        gx = ((h01 - h00) * (1 - ty) + (h11 - h10) * ty) / self.resolution
-        gy = ((h10 - h00) * (1 - tx) + (h11 - h01) * tx) / self.resolution
-        nan = np.where(inside, 0.0, np.nan)
-        return height + nan, gx + nan, gy + nan
+    def _surface(self, x, y) -> np.ndarray:
+        from .surface import heights_and_gradients
 
-    # ------------------------------------------------------------------ patches
+        return heights_and_gradients(self.heights, self.origin, self.resolution, x, y)
+
     def crop(self, x, y, half_size) -> "Terrain":
         """The square patch of cells within ``half_size`` metres (in x and y) of world (x, y).
 

@@ -1,0 +1,235 @@
+"""One state through the quasi-static stabiliser, and many in parallel (numba kernels).
+
+`solve_state` runs the stages in order, each a small kernel with one job:
+
+1. footprint check (`tracktrav.terrain.surface.footprint_code`, the rule both methods share);
+2. support solve of the chassis and bogies (`_support.support_solve`), then `lift_out`;
+3. Algorithm 2 per flipper (`_flippers.first_contact`);
+4. centre of mass, contacts and support polygon (`_contacts_and_com`);
+5. costs G, O, A with the costs layer's kernels.
+
+`solve_batch` runs `solve_state` over the rows of a state array; a single assessment is a batch
+of one, so both give the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numba
+import numpy as np
+from numba import prange
+
+from ..costs.orientation import orientation_cost_kernel
+from ..costs.stability import angle_stability_kernel
+from ..costs.surface_distance import directed_hausdorff_surface
+from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, surface_height
+from ._flippers import CONTACT, first_contact, flipper_frame
+from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, support_solve, to_base
+
+#: a sample, vertex or hull corner within this gap (m) of the terrain at the end is a contact.
+CONTACT_GAP = 1e-3
+
+#: status codes of a state (`STATUS_NAMES` gives the public names)
+S_REST, S_NOT_CONVERGED, S_TIPPED, S_LEFT_TERRAIN, S_OFF_MAP, S_UNKNOWN, S_NON_FINITE = range(7)
+STATUS_NAMES = ("rest", "not_converged", "tipped_over", "left_terrain", "off_map", "unknown_terrain",
+                "non_finite")
+
+# columns of the float output per state
+Z, ROLL, PITCH, G_COST, O_COST, A_COST, COM_X, COM_Y, COM_Z, LIFT = range(10)
+N_FLOAT = 10
+# entries of the options array
+OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER = range(5)
+
+Workspace = namedtuple("Workspace", [
+    "R", "dRr", "dRp", "T", "cq", "sq", "pb",  # pose
+    "theta_ref", "trial", "dx", "grad", "grad_t", "hq", "active", "lam", "row",  # solve
+    "gaps", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b",  # constraints
+    "cand", "hull_index", "angles", "under", "Af", "cf", "vertex",  # stages 3-5
+])
+
+
+@numba.njit(cache=True, nogil=True)
+def new_workspace(robot, vertex_capacity):
+    """Buffers for `solve_state`, sized from the robot (no fixed caps on bogies or flippers)."""
+    n = 3 + robot.coupling.shape[1]
+    nb = max(robot.coupling.shape[0], 1)
+    n_pts = robot.pts.shape[0]
+    n_corners = robot.flip_verts.shape[0]
+    n_cand = n_pts + vertex_capacity + n_corners + robot.flip_start.shape[0]
+    return Workspace(
+        np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.ones(nb), np.zeros(nb), np.empty(3),
+        np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64),
+        np.empty(n), np.empty(n),
+        np.empty(n_pts), np.empty(n_pts, np.int64), np.empty((vertex_capacity, 4)), np.empty(vertex_capacity),
+        np.empty(vertex_capacity, np.int64), np.zeros(3, np.int64),
+        np.empty((n_pts + vertex_capacity + 2 * n, n)), np.empty(n_pts + vertex_capacity + 2 * n),
+        np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
+        np.empty((3, 3)), np.empty(3), np.empty(3))
+
+
+@numba.njit(cache=True, nogil=True)
+def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hits):
+    """Centre of mass (3,) of the whole robot at its final configuration, and the contacts.
+
+    Contacts: every sample, terrain vertex and flipper hull corner within `CONTACT_GAP` of the
+    surface, plus each flipper's entering terrain vertex; they go to ``ws.cand``. Returns
+    (com, n_contacts).
+    """
+    R, T, cq, sq, pb = ws.R, ws.T, ws.cq, ws.sq, ws.pb
+    heights, ox, oy, inv_res = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
+    nb = robot.coupling.shape[0]
+    nf = robot.flip_start.shape[0]
+    com = np.zeros(3)
+    mtot = 0.0
+    for j in range(1 + nb):
+        to_base(robot.mass_pos[j], robot.mass_root[j], robot.bogie_pivot, cq, sq, pb)
+        for r in range(3):
+            com[r] += robot.mass[j] * (T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2])
+        mtot += robot.mass[j]
+    cand = ws.cand
+    nc = 0
+    for k in range(nf):
+        flipper_frame(robot, k, R, T, cq, sq, ws.Af, ws.cf)
+        Af, cf = ws.Af, ws.cf
+        ca, sa = math.cos(out_flip[k]), math.sin(out_flip[k])
+        p = robot.flip_com[k]
+        u0, u1, u2 = ca * p[0] + sa * p[2], p[1], -sa * p[0] + ca * p[2]
+        mk = robot.mass[1 + nb + k]
+        for r in range(3):
+            com[r] += mk * (cf[r] + Af[r, 0] * u0 + Af[r, 1] * u1 + Af[r, 2] * u2)
+        mtot += mk
+        for i in range(robot.flip_vidx[k], robot.flip_vidx[k + 1]):
+            p = robot.flip_verts[i]
+            u0, u1, u2 = ca * p[0] + sa * p[2], p[1], -sa * p[0] + ca * p[2]
+            wx = cf[0] + Af[0, 0] * u0 + Af[0, 1] * u1 + Af[0, 2] * u2
+            wy = cf[1] + Af[1, 0] * u0 + Af[1, 1] * u1 + Af[1, 2] * u2
+            wz = cf[2] + Af[2, 0] * u0 + Af[2, 1] * u1 + Af[2, 2] * u2
+            if wz - surface_height(heights, ox, oy, inv_res, wx, wy) < CONTACT_GAP:
+                cand[nc, 0], cand[nc, 1], cand[nc, 2] = wx, wy, wz
+                nc += 1
+        if vertex_hits[k, 3] > 0.0:
+            cand[nc, 0], cand[nc, 1], cand[nc, 2] = vertex_hits[k, 0], vertex_hits[k, 1], vertex_hits[k, 2]
+            nc += 1
+    for r in range(3):
+        com[r] /= mtot
+    # chassis and tracks: samples and vertices at the final pose (`lift_out` left their gaps in ws);
+    # the flippers' samples at their start angles are not the final flippers
+    n_base = robot.pts.shape[0] - robot.flip_verts.shape[0]
+    for i in range(n_base):
+        if ws.gaps[i] < CONTACT_GAP:
+            to_base(robot.pts[i], robot.pts_root[i], robot.bogie_pivot, cq, sq, pb)
+            for r in range(3):
+                cand[nc, r] = T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2]
+            nc += 1
+    for t in range(nv):
+        if ws.vgaps[t] < CONTACT_GAP:
+            cand[nc, 0], cand[nc, 1], cand[nc, 2] = ws.vbuf[t, 0], ws.vbuf[t, 1], ws.vbuf[t, 2]
+            nc += 1
+    return com, nc
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, out_flag, contacts):
+    """The stable state of one prescribed (x, y, yaw) and its costs, written into row views.
+
+    Parameters
+    ----------
+    robot : RobotArrays; grid : TerrainGrid
+    x, y, yaw : metres, radians.
+    opts : ndarray (5,): O's weights (roll, pitch, yaw), flipper tolerance (< 0: the paper's plain
+        increments, else exact contact), cap on the support solve's steps.
+    ws : Workspace.
+    out_f : (N_FLOAT,), out_bogie : (nb,), out_flip : (nf,), out_flag : (nf,) int8 (1 contact,
+        2 at limit), contacts : (K, 3) buffer (K = 0: keep none).
+
+    Returns
+    -------
+    (status, support-solve steps, contacts written, contacts found)
+    """
+    for a in range(out_f.shape[0]):
+        out_f[a] = math.nan
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+        return S_NON_FINITE, 0, 0, 0
+    code, slope = footprint_code(grid, x, y, robot.reach)
+    if code != FOOTPRINT_OK:
+        return (S_UNKNOWN if code == FOOTPRINT_UNKNOWN else S_OFF_MAP), 0, 0, 0
+    n = 3 + robot.coupling.shape[1]
+    theta = np.empty(n)
+    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+    if status == LEFT_TERRAIN:
+        return S_LEFT_TERRAIN, iters, 0, 0
+    lift = lift_out(robot, grid, x, y, yaw, nv, ws, theta)
+    if lift != lift:
+        return S_LEFT_TERRAIN, iters, 0, 0
+    nb = robot.coupling.shape[0]
+    for b in range(nb):
+        out_bogie[b] = math.atan2(ws.sq[b], ws.cq[b])
+    # Algorithm 2, each flipper alone against the terrain
+    nf = robot.flip_start.shape[0]
+    vertex_hits = np.zeros((nf, 4))
+    flip_tol = opts[OPT_FLIP_TOL]
+    for k in range(nf):
+        flipper_frame(robot, k, ws.R, ws.T, ws.cq, ws.sq, ws.Af, ws.cf)
+        alpha, flag, by_vertex = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex)
+        if alpha != alpha:
+            return S_LEFT_TERRAIN, iters, 0, 0
+        if flip_tol < 0.0 and flag == CONTACT:
+            # the paper's plain increments: the first increment at or past the contact
+            a0, inc = robot.flip_start[k], robot.flip_inc[k]
+            alpha = min(a0 + math.ceil((alpha - a0) / inc - 1e-9) * inc, robot.flip_hi[k])
+        out_flip[k] = alpha
+        out_flag[k] = flag
+        if by_vertex:
+            vertex_hits[k, 0], vertex_hits[k, 1], vertex_hits[k, 2], vertex_hits[k, 3] = (
+                ws.vertex[0], ws.vertex[1], ws.vertex[2], 1.0)
+    com, nc = _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hits)
+    # costs
+    R, T, pb = ws.R, ws.T, ws.pb
+    under = ws.under
+    for i in range(robot.under_pts.shape[0]):
+        to_base(robot.under_pts[i], robot.under_root[i], robot.bogie_pivot, ws.cq, ws.sq, pb)
+        for r in range(3):
+            under[i, r] = T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2]
+    out_f[Z], out_f[ROLL], out_f[PITCH] = theta[0], theta[1], theta[2]
+    out_f[G_COST] = directed_hausdorff_surface(under, grid.heights, grid.origin_x, grid.origin_y, grid.resolution,
+                                               math.inf)
+    out_f[O_COST] = orientation_cost_kernel(theta[1], theta[2], 0.0, opts[OPT_W_ROLL], opts[OPT_W_PITCH],
+                                            opts[OPT_W_YAW])
+    a_cost, _ = angle_stability_kernel(ws.cand, nc, com, ws.angles, ws.hull_index)
+    out_f[A_COST] = a_cost
+    out_f[COM_X], out_f[COM_Y], out_f[COM_Z] = com[0], com[1], com[2]
+    out_f[LIFT] = lift
+    kept = min(nc, contacts.shape[0])
+    for t in range(kept):
+        for r in range(3):
+            contacts[t, r] = ws.cand[t, r]
+    if status == TIPPED or a_cost > 1.0:
+        return S_TIPPED, iters, kept, nc
+    if status == NOT_CONVERGED:
+        return S_NOT_CONVERGED, iters, kept, nc
+    return S_REST, iters, kept, nc
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def solve_batch(robot, grid, states, opts, vertex_capacity, n_chunks, out):
+    """`solve_state` over the rows of ``states`` (N, 3), in ``n_chunks`` parallel chunks with one
+    workspace each.
+
+    ``out`` is a tuple (out_f (N, N_FLOAT), out_bogie (N, nb), out_flip (N, nf), out_flag (N, nf)
+    int8, contacts (N, K, 3), n_contacts (N, 2) int64 kept/found, status (N,) int64, steps (N,)
+    int64); every row writes only its own entries.
+    """
+    out_f, out_bogie, out_flip, out_flag, contacts, n_contacts, status, steps = out
+    n = states.shape[0]
+    n_chunks = max(1, min(n, n_chunks))
+    for c in prange(n_chunks):
+        ws = new_workspace(robot, vertex_capacity)
+        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
+            s, it, kept, found = solve_state(robot, grid, states[i, 0], states[i, 1], states[i, 2], opts, ws,
+                                             out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i])
+            status[i] = s
+            steps[i] = it
+            n_contacts[i, 0] = kept
+            n_contacts[i, 1] = found

@@ -1,0 +1,190 @@
+"""The DEM's surface: the triangulation MuJoCo's height field uses (DESIGN.md, Conventions).
+
+Each square of four neighbouring cell centres (i, j), (i, j+1), (i+1, j), (i+1, j+1) is split
+along its diagonal from (i, j) to (i+1, j+1) into the triangles (00, 01, 11) (below the diagonal,
+tx >= ty) and (00, 11, 10) (above it). Heights are linear inside each triangle, so the surface is
+continuous and its gradient is constant per triangle. These numba kernels are the one home of that
+surface: `Terrain.height_at`, the quasi-static solver, Algorithm 2 and G all read it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def surface_height(heights, origin_x, origin_y, inv_res, x, y):
+    """Height of the triangulated DEM at world (x, y).
+
+    Parameters
+    ----------
+    heights : ndarray of shape (rows, cols), float64, metres (row i along +y, column j along +x)
+    origin_x, origin_y : float, metres, world (x, y) of the centre of cell [0, 0]
+    inv_res : float, 1 / resolution, 1/metres
+    x, y : float, metres
+
+    Returns
+    -------
+    float, metres; NaN outside the cell-centre bounds or on a triangle with an unknown corner.
+    """
+    rows, cols = heights.shape
+    fx = (x - origin_x) * inv_res
+    fy = (y - origin_y) * inv_res
+    if not (fx >= 0.0 and fx <= cols - 1.0 and fy >= 0.0 and fy <= rows - 1.0):
+        return math.nan
+    j = min(int(fx), cols - 2)
+    i = min(int(fy), rows - 2)
+    tx = fx - j
+    ty = fy - i
+    h00 = heights[i, j]
+    h11 = heights[i + 1, j + 1]
+    if tx >= ty:
+        return h00 + tx * (heights[i, j + 1] - h00) + ty * (h11 - heights[i, j + 1])
+    return h00 + ty * (heights[i + 1, j] - h00) + tx * (h11 - heights[i + 1, j])
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def surface_height_gradient(heights, origin_x, origin_y, inv_res, x, y):
+    """Height and gradient of the triangulated DEM at world (x, y).
+
+    Returns
+    -------
+    (h, dh/dx, dh/dy) : metres and dimensionless; all NaN where `surface_height` is NaN. On a
+    triangle edge the gradient is that of the triangle `surface_height` reads.
+    """
+    rows, cols = heights.shape
+    fx = (x - origin_x) * inv_res
+    fy = (y - origin_y) * inv_res
+    if not (fx >= 0.0 and fx <= cols - 1.0 and fy >= 0.0 and fy <= rows - 1.0):
+        return math.nan, math.nan, math.nan
+    j = min(int(fx), cols - 2)
+    i = min(int(fy), rows - 2)
+    tx = fx - j
+    ty = fy - i
+    h00 = heights[i, j]
+    h11 = heights[i + 1, j + 1]
+    if tx >= ty:
+        h01 = heights[i, j + 1]
+        gx, gy = h01 - h00, h11 - h01
+    else:
+        h10 = heights[i + 1, j]
+        gx, gy = h11 - h10, h10 - h00
+    return h00 + tx * gx + ty * gy, gx * inv_res, gy * inv_res
+
+
+@numba.njit(cache=True, nogil=True)
+def _heights_and_gradients(heights, origin_x, origin_y, inv_res, xs, ys, out):
+    for k in range(xs.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = surface_height_gradient(heights, origin_x, origin_y, inv_res, xs[k], ys[k])
+
+
+def heights_and_gradients(heights: np.ndarray, origin, resolution: float, x, y) -> np.ndarray:
+    """`surface_height_gradient` at many points.
+
+    Parameters
+    ----------
+    heights : ndarray (rows, cols), metres; origin : (2,) metres; resolution : metres
+    x, y : array_like of one shape S, metres
+
+    Returns
+    -------
+    ndarray of shape S + (3,): (h, dh/dx, dh/dy), NaN where unknown or outside.
+    """
+    x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    out = np.empty((x.size, 3))
+    _heights_and_gradients(np.ascontiguousarray(heights, dtype=float), float(origin[0]), float(origin[1]),
+                           1.0 / float(resolution), np.ascontiguousarray(x.ravel()),
+                           np.ascontiguousarray(y.ravel()), out)
+    return out.reshape(x.shape + (3,))
+
+
+# ---------------------------------------------------------------------------------------- the grid
+#: tiles of SLOPE_BLOCK x SLOPE_BLOCK cells over which `TerrainGrid.slope_blocks` bounds the slope.
+SLOPE_BLOCK = 8
+
+TerrainGrid = namedtuple("TerrainGrid", [
+    "heights",       # (rows, cols) float64, metres, NaN = unknown
+    "origin_x", "origin_y",  # world (x, y) of the centre of cell [0, 0], metres
+    "resolution", "inv_res",  # metres per cell and its inverse
+    "unknown_sat",   # (rows + 1, cols + 1) int64 summed-area table of the unknown cells
+    "slope_blocks",  # (ceil(rows / B), ceil(cols / B)) bound of |grad h| over each tile of B x B cells
+])
+
+#: footprint codes of `footprint_code`
+FOOTPRINT_OK, FOOTPRINT_OFF_MAP, FOOTPRINT_UNKNOWN = 0, 1, 2
+
+
+def grid_from_heights(heights: np.ndarray, origin, resolution: float) -> TerrainGrid:
+    """The `TerrainGrid` of a DEM: its arrays plus the tables that make footprint checks O(1).
+
+    ``slope_blocks`` holds, per tile, the largest height difference between two cells that share
+    a triangle of the surface (edge or diagonal neighbours) touching the tile, divided by the
+    resolution: a bound of the surface's slope |grad h| there (a triangle's gradient has both
+    components bounded by its edges' slopes, so |grad h| <= sqrt(2) max edge slope).
+    """
+    heights = np.ascontiguousarray(heights, dtype=float)
+    unknown = np.isnan(heights)
+    sat = np.zeros((heights.shape[0] + 1, heights.shape[1] + 1), np.int64)
+    sat[1:, 1:] = np.cumsum(np.cumsum(unknown, axis=0), axis=1)
+    h = np.where(unknown, 0.0, heights)
+    d = np.zeros_like(h)
+    for diff, lo, hi in ((np.abs(np.diff(h, axis=1)), (slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+                         (np.abs(np.diff(h, axis=0)), (slice(None, -1), slice(None)), (slice(1, None), slice(None))),
+                         (np.abs(h[1:, 1:] - h[:-1, :-1]), (slice(None, -1), slice(None, -1)),
+                          (slice(1, None), slice(1, None)))):
+        d[lo] = np.maximum(d[lo], diff)
+        d[hi] = np.maximum(d[hi], diff)
+    b = SLOPE_BLOCK
+    rows, cols = h.shape
+    pad = np.zeros((-(-rows // b) * b, -(-cols // b) * b))
+    pad[:rows, :cols] = d
+    blocks = pad.reshape(pad.shape[0] // b, b, pad.shape[1] // b, b).max(axis=(1, 3)) * np.sqrt(2.0) / resolution
+    return TerrainGrid(heights, float(origin[0]), float(origin[1]), float(resolution), 1.0 / float(resolution),
+                       sat, np.ascontiguousarray(blocks))
+
+
+@numba.njit(cache=True, nogil=True)
+def footprint_code(grid, x, y, reach):
+    """The one rule of which states a DEM can answer, shared by both stabilisers.
+
+    Every cell centre within ``reach + sqrt(2) * resolution`` of (x, y) (so every corner of every
+    triangle the robot can touch) must be on the grid and known.
+
+    Parameters
+    ----------
+    grid : TerrainGrid
+    x, y : float, metres; reach : float, metres (`RobotModel.reach`).
+
+    Returns
+    -------
+    (code, max_slope): code FOOTPRINT_OK / FOOTPRINT_OFF_MAP / FOOTPRINT_UNKNOWN, and a bound of the
+    surface's slope |grad h| over the footprint (dimensionless).
+    """
+    heights = grid.heights
+    rows, cols = heights.shape
+    fx = (x - grid.origin_x) * grid.inv_res
+    fy = (y - grid.origin_y) * grid.inv_res
+    rc = reach * grid.inv_res + math.sqrt(2.0)
+    if not (math.isfinite(fx) and math.isfinite(fy) and abs(fx) < 1e15 and abs(fy) < 1e15):
+        return FOOTPRINT_OFF_MAP, 0.0
+    j_lo, j_hi = int(math.ceil(fx - rc)), int(math.floor(fx + rc))
+    i_lo, i_hi = int(math.ceil(fy - rc)), int(math.floor(fy + rc))
+    if j_lo < 0 or i_lo < 0 or j_hi > cols - 1 or i_hi > rows - 1:
+        return FOOTPRINT_OFF_MAP, 0.0
+    sat = grid.unknown_sat
+    if sat[i_hi + 1, j_hi + 1] - sat[i_lo, j_hi + 1] - sat[i_hi + 1, j_lo] + sat[i_lo, j_lo] > 0:
+        for i in range(i_lo, i_hi + 1):
+            dy2 = (i - fy) * (i - fy)
+            for j in range(j_lo, j_hi + 1):
+                if (j - fx) * (j - fx) + dy2 <= rc * rc and heights[i, j] != heights[i, j]:
+                    return FOOTPRINT_UNKNOWN, 0.0
+    smax = 0.0
+    blocks = grid.slope_blocks
+    for bi in range(i_lo // SLOPE_BLOCK, i_hi // SLOPE_BLOCK + 1):
+        for bj in range(j_lo // SLOPE_BLOCK, j_hi // SLOPE_BLOCK + 1):
+            smax = max(smax, blocks[bi, bj])
+    return FOOTPRINT_OK, smax
