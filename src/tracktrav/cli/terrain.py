@@ -83,7 +83,8 @@ def _tiling(text: str) -> tuple[int, int]:
 @app.command("import")
 def import_(
     source: Path = typer.Argument(..., help="point cloud (.pcd .ply .las .laz .xyz .csv .npz), mesh (.obj .stl .ply "
-                                            ".dae), scene of placed meshes (.yaml), or DEM (.tif .png .npz)"),
+                                            ".dae), scene of placed meshes (.yaml), DEM (.tif .png .npz), or ROS bag "
+                                            "(.bag, ROS 2 folder, .mcap) with --topic"),
     output: Path = typer.Option(..., "-o", "--output", help="DEM file to write (.npz keeps counts/filled layers; .tif)"),
     resolution: float = typer.Option(0.05, "-r", "--resolution", help="cell size, m (PNG: metres per pixel)"),
     transform: str = typer.Option(None, help="cloud: rigid sensor-to-terrain transform: 12/16 numbers (row-major "
@@ -91,7 +92,7 @@ def import_(
     transform_key: str = typer.Option(None, "--key", help="key of the matrix in the --transform file "
                                                           "(e.g. T_base_link__os_sensor)"),
     poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp"),
-    stamp: float = typer.Option(None, help="time of the scan, s (with --poses)"),
+    stamp: float = typer.Option(None, help="time of the scan, s (with --poses); bag: take the message nearest it"),
     max_gap: float = typer.Option(None, help="largest accepted time to the nearest pose, s"),
     crop: str = typer.Option(None, help="cloud: keep x_min,x_max,y_min,y_max[,z_min,z_max] (m, after the transform)"),
     min_range: float = typer.Option(0.0, help="cloud: drop points nearer the sensor than this, m (the robot's body)"),
@@ -110,8 +111,13 @@ def import_(
     pitch: float = typer.Option(None, help="mesh: tile spacing, m (default: the tile's footprint)"),
     height_range: str = typer.Option(None, help="PNG heightmap: z_min,z_max of black and white, m"),
     png: Path = typer.Option(None, "--png", help="also write a shaded-relief PNG here"),
+    topic: str = typer.Option(None, "--topic", help="bag: topic of grid_map_msgs/GridMap or sensor_msgs/PointCloud2"),
+    layer: str = typer.Option(None, "--layer", help="bag GridMap: the height layer (default elevation); the "
+                                                    "others are kept as extra layers"),
+    index: int = typer.Option(None, "--index", help="bag: take the topic's K-th message (0 first, -1 last; "
+                                                    "default: the last)"),
 ):
-    """Turn a point cloud, mesh or raster into a DEM (heights + per-cell counts + fill mask)."""
+    """Turn a point cloud, mesh, raster or ROS bag message into a DEM (heights + per-cell counts + fill mask)."""
     import numpy as np
 
     from ..errors import InputError
@@ -124,7 +130,32 @@ def import_(
     out_suffix = output.suffix.lower()
     if out_suffix not in (".npz", ".tif", ".tiff"):
         raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
-    kind = source_kind(source)
+    from ..terrain.io.ros.bags import is_bag
+
+    from_bag = is_bag(source)
+    if not from_bag:
+        given = [name for name, value in (("--topic", topic), ("--layer", layer), ("--index", index)) if value is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for ROS bags only (.bag, a ROS 2 folder, .mcap); {source.name} is not one")
+    picked = None
+    if from_bag:
+        from ..terrain.io.ros.bags import describe_topics, list_topics
+        from ..terrain.io.ros.dems import read_bag_message
+
+        if topic is None:
+            raise InputError(f"{source} is a bag: choose a topic with --topic; it holds: "
+                             f"{describe_topics(list_topics(source))}")
+        if poses is not None and stamp is not None:
+            raise InputError("with a bag and --poses, the message's own stamp finds the pose: drop --stamp "
+                             "(pick the message with --index)")
+        picked = read_bag_message(source, topic, stamp=stamp, index=index)
+        kind = "cloud" if picked.msgtype.endswith("PointCloud2") else "gridmap"
+        if kind == "cloud" and layer is not None:
+            raise InputError(f"--layer applies to GridMap messages; {topic} holds {picked.msgtype}")
+        # --stamp picked the message; with --poses the message's stamp finds the pose
+        stamp = picked.stamp if poses is not None else None
+    else:
+        kind = source_kind(source)
     matrix = None
     if transform is not None and poses is not None:
         raise InputError("give either --transform or --poses, not both")
@@ -154,7 +185,26 @@ def import_(
             raise InputError(f"{', '.join(given)} apply to point clouds; {source.name} is a {kind}")
     tiles = _tiling(tile)
     hr = _numbers(height_range, "--height-range", (2,))
-    layers = import_terrain(source, resolution, tile=tiles, pitch=pitch, height_range=hr, **options)
+    extra = {}
+    if picked is not None:
+        from ..terrain.io.importer import points_to_dem
+        from ..terrain.io.ros.dems import dem_from_gridmap, points_from_bag_message
+
+        if tiles != (1, 1) or pitch is not None or hr is not None:
+            raise InputError("--tile, --pitch and --height-range do not apply to bag messages")
+        if kind == "cloud":
+            try:
+                layers = points_to_dem(points_from_bag_message(picked), resolution, **options)
+            except InputError as exc:
+                raise InputError(f"{source} {topic}: {exc}") from None
+        else:
+            from_gridmap = dem_from_gridmap(picked, layer or "elevation")
+            layers, extra = from_gridmap.dem, from_gridmap.extra
+            typer.echo(f"{source} {topic}: message {picked.index + 1} of {picked.count}, stamp {picked.stamp:.6f} s, "
+                       f"frame {from_gridmap.gridmap.frame_id or '(none)'}, layers {', '.join(from_gridmap.gridmap.layers)}"
+                       + (" (rotated map resampled to the frame's axes)" if from_gridmap.gridmap.resampled else ""))
+    else:
+        layers = import_terrain(source, resolution, tile=tiles, pitch=pitch, height_range=hr, **options)
     if kind != "cloud" and max_hole > 0:
         from ..terrain.clouds import DemLayers, fill_holes
         from ..terrain.dem import Terrain
@@ -163,7 +213,7 @@ def import_(
         layers = DemLayers(Terrain(h, layers.terrain.resolution, layers.terrain.origin), layers.counts,
                            layers.filled | filled)
     terrain = layers.terrain
-    save_terrain(terrain, output, layers=layers.layers())
+    save_terrain(terrain, output, layers={**layers.layers(), **extra})
     rows, cols = terrain.shape
     typer.echo(f"wrote {output}: {kind} {source.name} -> {rows} x {cols} cells at {terrain.resolution:g} m, "
                f"heights [{np.nanmin(terrain.heights):.3f}, {np.nanmax(terrain.heights):.3f}] m, "

@@ -45,3 +45,12 @@ def write_npz(terrain: Terrain, path: Path, **extra_layers: np.ndarray) -> None:
     """Write a terrain `.npz`; ``extra_layers`` (for example point counts) are stored beside it."""
     np.savez_compressed(path, heights=terrain.heights, resolution=np.float64(terrain.resolution),
                         origin=np.asarray(terrain.origin, dtype=np.float64), **extra_layers)
+
+
+def read_npz_layers(path: Path) -> dict[str, np.ndarray]:
+    """Every extra layer of a terrain `.npz`: the 2D arrays of the heights' shape other than ``heights``
+    (``counts``, ``filled``, and layers imported from a GridMap)."""
+    terrain = read_npz(path)
+    with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
+        return {k: np.asarray(data[k]) for k in data.files
+                if k not in REQUIRED_KEYS and np.shape(data[k]) == terrain.shape}
