@@ -225,17 +225,68 @@ def import_(
         typer.echo(f"wrote {png}")
 
 
+@app.command("export")
+def export(
+    dem: Path = typer.Argument(..., help="DEM file (.npz keeps its extra layers, .tif, .png)"),
+    bag: Path = typer.Option(..., "--bag", help="bag to write: .bag (ROS 1), .mcap or a folder name (ROS 2)"),
+    ros: int = typer.Option(None, "--ros", help="1 or 2 (checked against the name; default: by the name)"),
+    topic: str = typer.Option("/grid_map", "--topic", help="topic of the GridMap message"),
+    layer: str = typer.Option("elevation", "--layer", help="name of the height layer"),
+    frame: str = typer.Option("map", "--frame", help="frame_id of the message header"),
+    stamp: float = typer.Option(0.0, "--stamp", help="header and bag time, s since the epoch"),
+    resolution: float = typer.Option(None, help="PNG heightmaps without stored metadata: metres per pixel"),
+    height_range: str = typer.Option(None, help="PNG heightmaps without stored metadata: z_min,z_max, m"),
+):
+    """Write a DEM as one grid_map_msgs/GridMap message (every extra layer of a .npz comes along)."""
+    from ..errors import InputError
+    from ..terrain.io import load_dem_layers
+    from ..terrain.io.npz import read_npz_layers
+    from ..terrain.io.ros.dems import write_dem_bag
+
+    layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
+    extra = read_npz_layers(dem) if dem.suffix.lower() == ".npz" else layers.layers()
+    if stamp < 0:
+        raise InputError(f"--stamp must be >= 0 s, got {stamp:g}")
+    out = write_dem_bag(bag, layers.terrain, extra, topic=topic, layer=layer, frame_id=frame, stamp=stamp, ros=ros)
+    rows, cols = layers.terrain.shape
+    typer.echo(f"wrote {out}: {topic} grid_map_msgs/GridMap, {cols} x {rows} cells (x by y) at "
+               f"{layers.terrain.resolution:g} m, layers {', '.join([layer, *extra])}, frame {frame}")
+
+
+def _show_bag(source: Path, topic: str | None, layer: str | None, index: int | None, stamp: float | None):
+    """The DEM of a GridMap message and the lines that describe the message."""
+    from ..errors import InputError
+    from ..terrain.io.ros.bags import describe_topics, list_topics
+    from ..terrain.io.ros.dems import dem_from_gridmap, read_bag_message
+
+    if topic is None:
+        raise InputError(f"{source} is a bag: choose a GridMap topic with --topic; it holds: "
+                         f"{describe_topics(list_topics(source))}")
+    picked = read_bag_message(source, topic, stamp=stamp, index=index)
+    got = dem_from_gridmap(picked, layer or "elevation")
+    g = got.gridmap
+    lines = [f"  message     {picked.index + 1} of {picked.count} on {topic} (ROS {picked.ros}), stamp "
+             f"{picked.stamp:.6f} s, frame {g.frame_id or '(none)'}"
+             + (", rotated map resampled to the frame's axes" if g.resampled else ""),
+             f"  layers      {', '.join(g.layers)} (heights from {got.layer}; basic: {', '.join(g.basic_layers) or '-'})"]
+    return got.dem, lines
+
+
 @app.command("show")
 def show(
-    dem: Path = typer.Argument(..., help="DEM file (.npz, .tif, .png)"),
+    dem: Path = typer.Argument(..., help="DEM file (.npz, .tif, .png) or ROS bag (.bag, ROS 2 folder, .mcap)"),
     png: Path = typer.Option(None, "-o", "--png", help="shaded-relief PNG to write (default: DEM name + .png)"),
     no_png: bool = typer.Option(False, "--no-png", help="print the statistics only"),
     window: float = typer.Option(0.5, help="side of the local windows for slope/roughness statistics, m"),
     resolution: float = typer.Option(None, help="PNG heightmaps without stored metadata: metres per pixel"),
     height_range: str = typer.Option(None, help="PNG heightmaps without stored metadata: z_min,z_max, m"),
     as_json: bool = typer.Option(False, "--json", help="print the statistics as JSON"),
+    topic: str = typer.Option(None, "--topic", help="bag: GridMap topic"),
+    layer: str = typer.Option(None, "--layer", help="bag: height layer (default elevation)"),
+    index: int = typer.Option(None, "--index", help="bag: the topic's K-th message (default: the last)"),
+    stamp: float = typer.Option(None, "--stamp", help="bag: the message nearest this time, s"),
 ):
-    """Print a DEM's size, resolution, heights, unknown fraction, slope and roughness; draw it."""
+    """Print a DEM's size, resolution, heights, unknown fraction, slope, roughness and layers; draw it."""
     import json
 
     from ..errors import InputError
@@ -246,7 +297,23 @@ def show(
         raise InputError(f"--window must be > 0 m, got {window:g}")
     if resolution is not None and resolution <= 0:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
-    layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
+    from ..terrain.io.ros.bags import is_bag
+
+    bag_lines = []
+    if is_bag(dem):
+        layers, bag_lines = _show_bag(dem, topic, layer, index, stamp)
+    else:
+        given = [n for n, v in (("--topic", topic), ("--layer", layer), ("--index", index), ("--stamp", stamp))
+                 if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for ROS bags only; {dem.name} is not one")
+        layers = load_dem_layers(dem, resolution=resolution,
+                                 height_range=_numbers(height_range, "--height-range", (2,)))
+        if dem.suffix.lower() == ".npz":
+            from ..terrain.io.npz import read_npz_layers
+
+            names = list(read_npz_layers(dem))
+            bag_lines = [f"  layers      heights{', ' if names else ''}{', '.join(names)}"]
     terrain = layers.terrain
     info = terrain_summary(terrain, window)
     info["filled_cells"] = int(layers.filled.sum())
@@ -279,5 +346,7 @@ def show(
     typer.echo(f"  local slope      {fmt(info['local_slope_deg'], 'deg')}  ({info['window']:g} m windows, "
                f"{info['local_windows']})")
     typer.echo(f"  local roughness  {fmt(info['local_roughness'], 'm')}")
+    for line in bag_lines:
+        typer.echo(line)
     if "png" in info:
         typer.echo(f"wrote {info['png']}")
