@@ -36,6 +36,22 @@ def map_command(
     restart: bool = typer.Option(False, "--restart", help="discard the checkpoint of an earlier, interrupted run"),
     png: bool = typer.Option(True, "--png/--no-png", help="write a heat map PNG per cost (worst over yaw)"),
     tif: bool = typer.Option(True, "--tif/--no-tif", help="write GeoTIFF bands when rasterio is installed"),
+    bag: Path = typer.Option(None, "--bag", help="also write a bag: a grid_map_msgs/GridMap of every layer on "
+                                                 "/grid_map and a nav_msgs/OccupancyGrid on /map (.bag ROS 1; "
+                                                 ".mcap or a folder ROS 2)"),
+    ros: int = typer.Option(None, "--ros", help="bag: 1 or 2 (checked against the name; default: by the name)"),
+    frame: str = typer.Option("map", "--frame", help="bag: frame_id of the messages"),
+    stamp: float = typer.Option(0.0, "--stamp", help="bag: header and bag time, s since the epoch"),
+    per_yaw: bool = typer.Option(False, "--per-yaw", help="bag: add every heading's G, O, A, C and valid layers"),
+    nav2: Path = typer.Option(None, "--nav2", help="also write a map server pair MAP.yaml + MAP.pgm (mode raw) of "
+                                                   "the occupancy view"),
+    nav2_layer: str = typer.Option("worst_C", "--nav2-layer", help="occupancy view: worst_C, best_C, worst_G, "
+                                                                   "worst_O or worst_A"),
+    lethal: float = typer.Option(None, "--lethal", help="occupancy view: layer value at and above which a cell is "
+                                                        "lethal (100); below, 100*value/lethal capped at 99 "
+                                                        "(default: 1 for C, the cost scale for G, O, A)"),
+    invalid: str = typer.Option("lethal", "--invalid", help="occupancy view: cells where the robot fits but no "
+                                                            "heading is valid: lethal or unknown"),
 ):
     """Cost map over (x, y, yaw): every cell centre at the stride, every yaw; resumable for physics."""
     from ..maps import Checkpoint, cost_map
@@ -44,6 +60,7 @@ def map_command(
         raise InputError(f"output {output} must be a .npz file (OUT.tif and PNGs are written beside it)")
     if not output.parent.exists():
         raise InputError(f"output folder {output.parent} does not exist")
+    mapping = _check_ros_outputs(bag, ros, nav2, nav2_layer, lethal, invalid, stamp)
     t, r = _load(terrain, robot)
     checkpoint = Checkpoint.beside(output) if method == "physics" else None
     if checkpoint is not None and restart:
@@ -82,8 +99,51 @@ def map_command(
                 typer.echo(f"wrote {p}")
         except MissingExtraError as exc:
             _note(f"PNG heat maps skipped: {exc}")
+    if bag is not None or nav2 is not None:
+        _write_ros_outputs(cm, t, bag, ros, nav2, mapping, frame, stamp, per_yaw)
     if checkpoint is not None:
         checkpoint.remove()
+
+
+def _check_ros_outputs(bag, ros, nav2, nav2_layer, lethal, invalid, stamp):
+    """Check the bag / map server options before the map is computed; returns the occupancy mapping."""
+    from ..maps.ros import OccupancyMapping
+
+    mapping = OccupancyMapping(layer=nav2_layer, lethal=lethal, invalid=invalid)
+    if bag is not None:
+        from ..terrain.io.ros.bags import output_ros
+
+        output_ros(bag, ros)
+        if not bag.parent.is_dir():
+            raise InputError(f"--bag folder {bag.parent} does not exist")
+        if bag.is_dir() or (bag.exists() and bag.suffix.lower() not in (".bag", ".mcap")):
+            raise InputError(f"--bag {bag} exists; a ROS 2 bag folder is not overwritten: remove it or choose "
+                             "another name")
+    elif ros is not None:
+        raise InputError("--ros applies to --bag")
+    if nav2 is not None:
+        if nav2.suffix.lower() not in (".yaml", ".yml"):
+            raise InputError(f"--nav2 {nav2} must be a .yaml file (the .pgm is written beside it)")
+        if not nav2.parent.is_dir():
+            raise InputError(f"--nav2 folder {nav2.parent} does not exist")
+    if stamp < 0:
+        raise InputError(f"--stamp must be >= 0 s, got {stamp:g}")
+    return mapping
+
+
+def _write_ros_outputs(cm, terrain, bag, ros, nav2, mapping, frame, stamp, per_yaw):
+    from ..maps.ros import gridmap_layers, write_costmap_bag, write_costmap_map_server
+
+    if bag is not None:
+        out = write_costmap_bag(bag, cm, terrain, per_yaw=per_yaw, mapping=mapping, frame_id=frame, stamp=stamp,
+                                ros=ros)
+        n = len(gridmap_layers(cm, terrain, per_yaw))
+        typer.echo(f"wrote {out}: /grid_map (GridMap, {n} layers) and /map (OccupancyGrid of {mapping.layer}), "
+                   f"frame {frame}")
+    if nav2 is not None:
+        yaml_path, pgm_path = write_costmap_map_server(nav2, cm, terrain, mapping)
+        typer.echo(f"wrote {yaml_path} and {pgm_path}: occupancy of {mapping.layer}, lethal at "
+                   f"{mapping.lethal_level(cm):g}, invalid cells {mapping.invalid}")
 
 
 def _fmt(v, digits=3) -> str:
