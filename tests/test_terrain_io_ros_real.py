@@ -101,3 +101,74 @@ def test_real_bag_topic_errors_list_what_is_there(ros2_bag, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "no layer 'height'; its layers: elevation, color" in err
     assert not out.exists()
+
+
+def marv_pointcloud2(cloud, ros: int, stamp_sec: int):
+    """The real MARV scan (ctu-vras/monoforce) as the organised PointCloud2 an Ouster driver publishes:
+    128 x 1024 points, its own bytes, fields at their structured-array offsets."""
+    from tracktrav.terrain.io.ros.types import POINTCLOUD2, typestore
+
+    T = typestore(ros).types
+    kinds = {"f4": 7, "u4": 6, "u2": 4}
+    fields = [T["sensor_msgs/msg/PointField"](name=name, offset=cloud.dtype.fields[name][1],
+                                              datatype=kinds[cloud.dtype.fields[name][0].str[1:]], count=1)
+              for name in cloud.dtype.names]
+    time = T["builtin_interfaces/msg/Time"](sec=stamp_sec, nanosec=0)
+    header = (T["std_msgs/msg/Header"](seq=0, stamp=time, frame_id="os_sensor") if ros == 1
+              else T["std_msgs/msg/Header"](stamp=time, frame_id="os_sensor"))
+    step = cloud.dtype.itemsize
+    return T[POINTCLOUD2](header=header, height=128, width=1024, fields=fields, is_bigendian=False,
+                          point_step=step, row_step=step * 1024, data=np.frombuffer(cloud.tobytes(), np.uint8),
+                          is_dense=False)
+
+
+@pytest.mark.parametrize("name, ros", [("scan.bag", 1), ("scan.mcap", 2)])
+def test_real_scan_through_a_bag_equals_the_cloud_path(shared_data, tmp_path, capsys, name, ros):
+    from tracktrav.terrain import Terrain
+    from tracktrav.terrain.io.ros.bags import OutMessage, write_bag
+    from tracktrav.terrain.io.ros.types import POINTCLOUD2
+
+    folder = shared_data / "monoforce"
+    with np.load(folder / "marv_lidar_scan.npz") as data:
+        cloud = data["cloud"]
+    # two scans on the topic: the second one (stamp 20 s) is the real one; the first is empty of returns
+    empty = cloud.copy()
+    empty["x"] = np.nan
+    bag = write_bag(tmp_path / name, [OutMessage("/points", POINTCLOUD2, marv_pointcloud2(empty, ros, 10), 10 * 10**9),
+                                      OutMessage("/points", POINTCLOUD2, marv_pointcloud2(cloud, ros, 20), 20 * 10**9)])
+    options = ["-r", "0.1", "--transform", str(folder / "marv_calibration.yaml"), "--key", "T_base_link__os_sensor",
+               "--crop=-8,8,-8,8,-1.5,1.5", "--min-range", "0.7", "--max-hole", "0.3"]
+    direct, via_bag = tmp_path / "direct.npz", tmp_path / "bag.npz"
+    assert main(["terrain", "import", str(folder / "marv_lidar_scan.npz"), "-o", str(direct), *options]) == 0
+    assert main(["terrain", "import", str(bag), "--topic", "/points", "--stamp", "19", "-o", str(via_bag),
+                 *options]) == 0, capsys.readouterr().err
+    a, b = Terrain.load(direct), Terrain.load(via_bag)
+    np.testing.assert_array_equal(a.heights, b.heights)
+    np.testing.assert_array_equal(a.origin, b.origin)
+    assert np.isfinite(b.heights).sum() > 1000
+    # the first message has no return at all: a one-line error, no file
+    out = tmp_path / "none.npz"
+    assert main(["terrain", "import", str(bag), "--topic", "/points", "--index", "0", "-o", str(out), *options]) == 2
+    assert "no point with finite x, y, z" in capsys.readouterr().err and not out.exists()
+
+
+def test_pointcloud2_pose_comes_from_the_message_stamp(shared_data, tmp_path, capsys):
+    from tracktrav.terrain import Terrain
+    from tracktrav.terrain.io.ros.bags import OutMessage, write_bag
+    from tracktrav.terrain.io.ros.types import POINTCLOUD2
+
+    with np.load(shared_data / "monoforce" / "marv_lidar_scan.npz") as data:
+        cloud = data["cloud"]
+    bag = write_bag(tmp_path / "scan.mcap", [OutMessage("/points", POINTCLOUD2, marv_pointcloud2(cloud, 2, 20), 1)])
+    # poses: at 10 s the sensor 1 m up, at 20 s 3 m up; the message is stamped 20 s
+    rows = [f"{t}, 1,0,0,0, 0,1,0,0, 0,0,1,{z}" for t, z in ((10.0, 1.0), (20.0, 3.0))]
+    (tmp_path / "poses.csv").write_text("stamp,T00,T01,T02,T03,T10,T11,T12,T13,T20,T21,T22,T23\n" + "\n".join(rows))
+    common = ["-r", "0.2", "--crop=-5,5,-5,5", "--min-range", "0.7"]
+    lifted, plain = tmp_path / "lifted.npz", tmp_path / "plain.npz"
+    assert main(["terrain", "import", str(bag), "--topic", "/points", "--poses", str(tmp_path / "poses.csv"),
+                 "-o", str(lifted), *common]) == 0, capsys.readouterr().err
+    assert main(["terrain", "import", str(bag), "--topic", "/points", "-o", str(plain), *common]) == 0
+    a, b = Terrain.load(lifted), Terrain.load(plain)
+    known = np.isfinite(a.heights) & np.isfinite(b.heights)
+    assert known.sum() > 100
+    np.testing.assert_allclose(a.heights[known] - b.heights[known], 3.0, atol=1e-5)
