@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 SCRIPTS = ["bench_costs.py", "bench_assess.py", "bench_quasistatic.py", "bench_maps.py", "bench_learn.py",
-           "bench_reconstruction.py", "bench_render.py"]
+           "bench_reconstruction.py", "bench_render.py", "bench_ros.py"]
 
 
 def main() -> int:
