@@ -339,3 +339,35 @@ def test_write_failure_leaves_nothing(tmp_path):
         write_bag(tmp_path / "x.bag", [OutMessage("/grid_map", GRIDMAP, object(), 0)])
     assert list(tmp_path.iterdir()) == []
     assert write_dem_bag(tmp_path / "y.bag", t).exists()
+
+
+def test_a_topic_of_another_type_is_refused(tmp_path, capsys):
+    from tracktrav.terrain.io.ros.occupancy import occupancy_message
+    from tracktrav.terrain.io.ros.types import OCCUPANCY_GRID
+
+    grid = occupancy_message(typestore(2), 2, [[0, 100], [-1, 50]], 0.1, (0.0, 0.0))
+    bag = write_bag(tmp_path / "cm.mcap", [OutMessage("/map", OCCUPANCY_GRID, grid, 0)])
+    out = tmp_path / "x.npz"
+    err = one_line_error(capsys, "terrain", "import", bag, "--topic", "/map", "-o", out)
+    assert ("topic /map holds nav_msgs/msg/OccupancyGrid messages; expected grid_map_msgs/msg/GridMap or "
+            "sensor_msgs/msg/PointCloud2") in err
+    assert not out.exists()
+
+
+def test_show_lists_the_extra_layers_of_a_npz(tmp_path, capsys):
+    t = dem_with_nans()
+    bag = write_dem_bag(tmp_path / "x.bag", t, {"variance": np.ones(t.shape)})
+    out = tmp_path / "x.npz"
+    assert main(["terrain", "import", str(bag), "--topic", "/grid_map", "-o", str(out)]) == 0
+    assert main(["terrain", "show", str(out), "--no-png"]) == 0
+    assert "layers      heights, counts, filled, variance" in capsys.readouterr().out
+
+
+def test_missing_rosbags_names_the_extra(tmp_path, capsys, monkeypatch):
+    import sys
+
+    bag = write_dem_bag(tmp_path / "x.bag", dem_with_nans())
+    monkeypatch.setitem(sys.modules, "rosbags", None)  # makes `import rosbags` fail
+    err = one_line_error(capsys, "terrain", "import", bag, "--topic", "/grid_map", "-o", tmp_path / "y.npz")
+    assert "pip install 'tracktrav[io]'" in err
+    assert not (tmp_path / "y.npz").exists()

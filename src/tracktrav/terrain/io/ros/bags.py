@@ -184,24 +184,31 @@ def read_message(path, topic: str, msgtypes: tuple[str, ...], *, stamp: float | 
         if wrong:
             raise InputError(f"{r.path}: topic {topic} holds {', '.join(wrong)} messages; expected "
                              f"{' or '.join(msgtypes)} (the bag holds: {describe_topics(topics)})")
-        raws = [(c.msgtype, t, raw) for c, t, raw in r.reader.messages(connections=conns)]
-        count = len(raws)
+        # stream the topic: only the picked message is kept (bags of scans can be large)
+        count = sum(int(c.msgcount) for c in conns)
         if count == 0:
             raise InputError(f"{r.path}: topic {topic} has no messages")
-        if stamp is not None:
-            stamps = []
-            for msgtype, t, raw in raws:
-                header = header_of(r.deserialize(raw, msgtype))
-                stamps.append(stamp_seconds(header) if header is not None else t * 1e-9)
-            k = min(range(count), key=lambda i: abs(stamps[i] - stamp))
-        else:
+        if stamp is None:
             k = count - 1 if index is None else int(index)
             if not -count <= k < count:
                 raise InputError(f"{r.path}: topic {topic} has {count} message(s); --index must be in "
                                  f"[{-count}, {count - 1}], got {index}")
             k %= count
-        msgtype, t, raw = raws[k]
-        message = r.deserialize(raw, msgtype)
+        best = None  # (distance to the stamp, position, msgtype, bag time, message)
+        for position, (c, t, raw) in enumerate(r.reader.messages(connections=conns)):
+            if stamp is None:
+                if position == k:
+                    best = (0.0, position, c.msgtype, t, r.deserialize(raw, c.msgtype))
+                    break
+                continue
+            message = r.deserialize(raw, c.msgtype)
+            header = header_of(message)
+            distance = abs((stamp_seconds(header) if header is not None else t * 1e-9) - stamp)
+            if best is None or distance < best[0]:
+                best = (distance, position, c.msgtype, t, message)
+        if best is None:
+            raise InputError(f"{r.path}: topic {topic} lists {count} message(s) but fewer could be read")
+        _, k, msgtype, t, message = best
         header = header_of(message)
         return BagMessage(message, msgtype, r.ros, topic, k, count,
                           stamp_seconds(header) if header is not None else t * 1e-9)
