@@ -53,7 +53,7 @@ def dem_from_gridmap(picked: BagMessage, layer: str = DEFAULT_LAYER) -> BagDem:
     if picked.msgtype != GRIDMAP:
         raise InputError(f"topic {picked.topic} holds {picked.msgtype} messages, not {GRIDMAP}")
     try:
-        grid = layers_from_gridmap(picked.message, picked.ros)
+        grid = layers_from_gridmap(picked.message)
     except InputError as exc:
         raise InputError(f"{picked.topic} message {picked.index}: {exc}") from None
     if layer not in grid.layers:

@@ -120,7 +120,7 @@ def matrix_from_multiarray(array, name: str) -> np.ndarray:
     return grid.T if labels[0] == COLUMN_INDEX else grid
 
 
-def layers_from_gridmap(message, ros: int | None = None) -> GridMapLayers:
+def layers_from_gridmap(message) -> GridMapLayers:
     """Decode a GridMap message (ROS 1 or ROS 2, as rosbags gives it) into `GridMapLayers`.
 
     Raises
@@ -200,6 +200,18 @@ def _to_frame(local: dict, first: np.ndarray, res: float, yaw: float, centre: np
     return out, centre + lo, not exact
 
 
+def header_message(store, ros: int, frame_id: str, stamp: float):
+    """A ``std_msgs/Header`` of ``store`` (ROS 1 has a ``seq``) at ``stamp`` seconds (>= 0)."""
+    if not np.isfinite(stamp) or stamp < 0:
+        raise InputError(f"the stamp must be a time >= 0 s, got {stamp}")
+    T = store.types
+    ns = int(round(float(stamp) * 1e9))
+    time = T["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    if ros == 1:
+        return T["std_msgs/msg/Header"](seq=0, stamp=time, frame_id=frame_id)
+    return T["std_msgs/msg/Header"](stamp=time, frame_id=frame_id)
+
+
 def multiarray_fields(values: np.ndarray) -> tuple[list[tuple[str, int, int]], np.ndarray]:
     """Column-major layout and data of one DEM-oriented layer, as grid_map writes them.
 
@@ -235,22 +247,12 @@ def gridmap_message(store, ros: int, layers: dict, resolution: float, origin, *,
     shapes = {np.shape(v) for v in layers.values()}
     if len(shapes) != 1 or len(next(iter(shapes))) != 2:
         raise InputError(f"every GridMap layer must have the same 2D shape, got {sorted(shapes)}")
-    if stamp < 0 or not np.isfinite(stamp):
-        raise InputError(f"the stamp must be a time >= 0 s, got {stamp}")
     rows, cols = next(iter(shapes))
-    if max(rows, cols) > 65535:
-        raise InputError(f"a GridMap indexes cells with uint16 start indices: {rows} x {cols} cells is too large")
     T = store.types
     origin = np.asarray(origin, dtype=float)
     length = np.array([cols * resolution, rows * resolution])
     centre = origin + length / 2 - resolution / 2
-    sec = int(np.floor(stamp))
-    nanosec = int(round((stamp - sec) * 1e9))
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
-    time = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
-    header = (T["std_msgs/msg/Header"](seq=0, stamp=time, frame_id=frame_id) if ros == 1
-              else T["std_msgs/msg/Header"](stamp=time, frame_id=frame_id))
+    header = header_message(store, ros, frame_id, stamp)
     pose = T["geometry_msgs/msg/Pose"](
         position=T["geometry_msgs/msg/Point"](x=float(centre[0]), y=float(centre[1]), z=0.0),
         orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ....errors import InputError
+from .gridmap import header_message
 from .types import OCCUPANCY_GRID
 
 UNKNOWN_PIXEL = 255
@@ -45,15 +46,12 @@ def occupancy_message(store, ros: int, values, resolution: float, origin, *, fra
     occ = check_occupancy(values)
     rows, cols = occ.shape
     T = store.types
-    sec = int(np.floor(stamp))
-    time = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((stamp - sec) * 1e9)) % 1_000_000_000)
-    header = (T["std_msgs/msg/Header"](seq=0, stamp=time, frame_id=frame_id) if ros == 1
-              else T["std_msgs/msg/Header"](stamp=time, frame_id=frame_id))
+    header = header_message(store, ros, frame_id, stamp)
     corner = np.asarray(origin, dtype=float) - resolution / 2
     pose = T["geometry_msgs/msg/Pose"](
         position=T["geometry_msgs/msg/Point"](x=float(corner[0]), y=float(corner[1]), z=0.0),
         orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
-    info = T["nav_msgs/msg/MapMetaData"](map_load_time=time, resolution=float(resolution), width=cols,
+    info = T["nav_msgs/msg/MapMetaData"](map_load_time=header.stamp, resolution=float(resolution), width=cols,
                                          height=rows, origin=pose)
     return T[OCCUPANCY_GRID](header=header, info=info, data=np.ascontiguousarray(occ).ravel())
 
