@@ -172,3 +172,13 @@ def test_pointcloud2_pose_comes_from_the_message_stamp(shared_data, tmp_path, ca
     known = np.isfinite(a.heights) & np.isfinite(b.heights)
     assert known.sum() > 100
     np.testing.assert_allclose(a.heights[known] - b.heights[known], 3.0, atol=1e-5)
+
+
+def test_show_draws_a_bag_into_the_current_folder(ros1_bag, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("matplotlib")
+    before = sorted(p.name for p in ros1_bag.parent.iterdir())
+    monkeypatch.chdir(tmp_path)
+    assert main(["terrain", "show", str(ros1_bag), "--topic", "/grid_map"]) == 0
+    assert "wrote grid_map_grid_map.png" in capsys.readouterr().out
+    assert (tmp_path / "grid_map_grid_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in ros1_bag.parent.iterdir()) == before  # nothing written beside the bag

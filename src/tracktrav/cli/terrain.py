@@ -275,7 +275,8 @@ def _show_bag(source: Path, topic: str | None, layer: str | None, index: int | N
 @app.command("show")
 def show(
     dem: Path = typer.Argument(..., help="DEM file (.npz, .tif, .png) or ROS bag (.bag, ROS 2 folder, .mcap)"),
-    png: Path = typer.Option(None, "-o", "--png", help="shaded-relief PNG to write (default: DEM name + .png)"),
+    png: Path = typer.Option(None, "-o", "--png", help="shaded-relief PNG to write (default: DEM name + .png; "
+                                                       "a bag: BAG_TOPIC.png in the current folder)"),
     no_png: bool = typer.Option(False, "--no-png", help="print the statistics only"),
     window: float = typer.Option(0.5, help="side of the local windows for slope/roughness statistics, m"),
     resolution: float = typer.Option(None, help="PNG heightmaps without stored metadata: metres per pixel"),
@@ -318,7 +319,10 @@ def show(
     info = terrain_summary(terrain, window)
     info["filled_cells"] = int(layers.filled.sum())
     if not no_png:
-        if png is None:
+        if png is None and is_bag(dem):
+            # a bag's picture goes to the current folder, named after the bag and topic, never into the bag's folder
+            png = Path(f"{dem.stem}{topic.replace('/', '_')}.png")
+        elif png is None:
             png = dem.with_name(dem.stem + ("_relief.png" if dem.suffix.lower() == ".png" else ".png"))
         from ..viz.relief import save_relief_png
 
