@@ -80,6 +80,25 @@ def _tiling(text: str) -> tuple[int, int]:
     return nx, ny
 
 
+def _pick_bag_message(source: Path, topic, layer, index, stamp, poses):
+    """The bag message `terrain import` reads, and its kind (``"cloud"`` or ``"gridmap"``)."""
+    from ..errors import InputError
+    from ..terrain.io.ros.bags import describe_topics, list_topics
+    from ..terrain.io.ros.dems import read_bag_message
+
+    if topic is None:
+        raise InputError(f"{source} is a bag: choose a topic with --topic; it holds: "
+                         f"{describe_topics(list_topics(source))}")
+    if poses is not None and stamp is not None:
+        raise InputError("with a bag and --poses, the message's own stamp finds the pose: drop --stamp "
+                         "(pick the message with --index)")
+    picked = read_bag_message(source, topic, stamp=stamp, index=index)
+    kind = "cloud" if picked.msgtype.endswith("PointCloud2") else "gridmap"
+    if kind == "cloud" and layer is not None:
+        raise InputError(f"--layer applies to GridMap messages; {topic} holds {picked.msgtype}")
+    return picked, kind
+
+
 @app.command("import")
 def import_(
     source: Path = typer.Argument(..., help="point cloud (.pcd .ply .las .laz .xyz .csv .npz), mesh (.obj .stl .ply "
@@ -123,6 +142,7 @@ def import_(
     from ..errors import InputError
     from ..terrain.io import save_terrain
     from ..terrain.io.importer import import_terrain, source_kind
+    from ..terrain.io.ros.bags import is_bag
     from ..terrain.io.transforms import pose_at_stamp, transform_from_text
 
     if resolution <= 0:
@@ -130,31 +150,15 @@ def import_(
     out_suffix = output.suffix.lower()
     if out_suffix not in (".npz", ".tif", ".tiff"):
         raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
-    from ..terrain.io.ros.bags import is_bag
-
-    from_bag = is_bag(source)
-    if not from_bag:
-        given = [name for name, value in (("--topic", topic), ("--layer", layer), ("--index", index)) if value is not None]
-        if given:
-            raise InputError(f"{', '.join(given)}: for ROS bags only (.bag, a ROS 2 folder, .mcap); {source.name} is not one")
     picked = None
-    if from_bag:
-        from ..terrain.io.ros.bags import describe_topics, list_topics
-        from ..terrain.io.ros.dems import read_bag_message
-
-        if topic is None:
-            raise InputError(f"{source} is a bag: choose a topic with --topic; it holds: "
-                             f"{describe_topics(list_topics(source))}")
-        if poses is not None and stamp is not None:
-            raise InputError("with a bag and --poses, the message's own stamp finds the pose: drop --stamp "
-                             "(pick the message with --index)")
-        picked = read_bag_message(source, topic, stamp=stamp, index=index)
-        kind = "cloud" if picked.msgtype.endswith("PointCloud2") else "gridmap"
-        if kind == "cloud" and layer is not None:
-            raise InputError(f"--layer applies to GridMap messages; {topic} holds {picked.msgtype}")
+    if is_bag(source):
+        picked, kind = _pick_bag_message(source, topic, layer, index, stamp, poses)
         # --stamp picked the message; with --poses the message's stamp finds the pose
         stamp = picked.stamp if poses is not None else None
     else:
+        given = [name for name, value in (("--topic", topic), ("--layer", layer), ("--index", index)) if value is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for ROS bags only (.bag, a ROS 2 folder, .mcap); {source.name} is not one")
         kind = source_kind(source)
     matrix = None
     if transform is not None and poses is not None:
