@@ -371,3 +371,12 @@ def test_missing_rosbags_names_the_extra(tmp_path, capsys, monkeypatch):
     err = one_line_error(capsys, "terrain", "import", bag, "--topic", "/grid_map", "-o", tmp_path / "y.npz")
     assert "pip install 'tracktrav[io]'" in err
     assert not (tmp_path / "y.npz").exists()
+
+
+def test_pose_z_lifts_the_height_layer_only():
+    m = random_matrix()
+    msg = gridmap({"h": m, "v": m})
+    msg.info.pose.position.z = 0.5
+    got = layers_from_gridmap(msg)
+    np.testing.assert_array_equal(got.terrain("h").heights, got.layers["h"] + 0.5)
+    np.testing.assert_array_equal(got.layers["v"], got.layers["h"])  # the layers themselves stay as sent

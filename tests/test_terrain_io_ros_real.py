@@ -182,3 +182,11 @@ def test_show_draws_a_bag_into_the_current_folder(ros1_bag, tmp_path, monkeypatc
     assert "wrote grid_map_grid_map.png" in capsys.readouterr().out
     assert (tmp_path / "grid_map_grid_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in ros1_bag.parent.iterdir()) == before  # nothing written beside the bag
+
+
+def test_the_bare_db3_file_reads_like_its_folder(ros2_bag):
+    folder = dem_from_gridmap(read_bag_message(ros2_bag, "/grid_map", index=2))
+    bare = dem_from_gridmap(read_bag_message(ros2_bag / "grid_map_bag.db3", "/grid_map", index=2))
+    np.testing.assert_array_equal(bare.dem.terrain.heights, folder.dem.terrain.heights)
+    np.testing.assert_array_equal(bare.extra["color"], folder.extra["color"])
+    assert bare.source.stamp == folder.source.stamp
