@@ -80,10 +80,30 @@ def _tiling(text: str) -> tuple[int, int]:
     return nx, ny
 
 
+def _pick_bag_message(source: Path, topic, layer, index, stamp, poses):
+    """The bag message `terrain import` reads, and its kind (``"cloud"`` or ``"gridmap"``)."""
+    from ..errors import InputError
+    from ..terrain.io.ros.bags import describe_topics, list_topics
+    from ..terrain.io.ros.dems import read_bag_message
+
+    if topic is None:
+        raise InputError(f"{source} is a bag: choose a topic with --topic; it holds: "
+                         f"{describe_topics(list_topics(source))}")
+    if poses is not None and stamp is not None:
+        raise InputError("with a bag and --poses, the message's own stamp finds the pose: drop --stamp "
+                         "(pick the message with --index)")
+    picked = read_bag_message(source, topic, stamp=stamp, index=index)
+    kind = "cloud" if picked.msgtype.endswith("PointCloud2") else "gridmap"
+    if kind == "cloud" and layer is not None:
+        raise InputError(f"--layer applies to GridMap messages; {topic} holds {picked.msgtype}")
+    return picked, kind
+
+
 @app.command("import")
 def import_(
     source: Path = typer.Argument(..., help="point cloud (.pcd .ply .las .laz .xyz .csv .npz), mesh (.obj .stl .ply "
-                                            ".dae), scene of placed meshes (.yaml), or DEM (.tif .png .npz)"),
+                                            ".dae), scene of placed meshes (.yaml), DEM (.tif .png .npz), or ROS bag "
+                                            "(.bag, ROS 2 folder, .mcap) with --topic"),
     output: Path = typer.Option(..., "-o", "--output", help="DEM file to write (.npz keeps counts/filled layers; .tif)"),
     resolution: float = typer.Option(0.05, "-r", "--resolution", help="cell size, m (PNG: metres per pixel)"),
     transform: str = typer.Option(None, help="cloud: rigid sensor-to-terrain transform: 12/16 numbers (row-major "
@@ -91,7 +111,7 @@ def import_(
     transform_key: str = typer.Option(None, "--key", help="key of the matrix in the --transform file "
                                                           "(e.g. T_base_link__os_sensor)"),
     poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp"),
-    stamp: float = typer.Option(None, help="time of the scan, s (with --poses)"),
+    stamp: float = typer.Option(None, help="time of the scan, s (with --poses); bag: take the message nearest it"),
     max_gap: float = typer.Option(None, help="largest accepted time to the nearest pose, s"),
     crop: str = typer.Option(None, help="cloud: keep x_min,x_max,y_min,y_max[,z_min,z_max] (m, after the transform)"),
     min_range: float = typer.Option(0.0, help="cloud: drop points nearer the sensor than this, m (the robot's body)"),
@@ -110,13 +130,19 @@ def import_(
     pitch: float = typer.Option(None, help="mesh: tile spacing, m (default: the tile's footprint)"),
     height_range: str = typer.Option(None, help="PNG heightmap: z_min,z_max of black and white, m"),
     png: Path = typer.Option(None, "--png", help="also write a shaded-relief PNG here"),
+    topic: str = typer.Option(None, "--topic", help="bag: topic of grid_map_msgs/GridMap or sensor_msgs/PointCloud2"),
+    layer: str = typer.Option(None, "--layer", help="bag GridMap: the height layer (default elevation); the "
+                                                    "others are kept as extra layers"),
+    index: int = typer.Option(None, "--index", help="bag: take the topic's K-th message (0 first, -1 last; "
+                                                    "default: the last)"),
 ):
-    """Turn a point cloud, mesh or raster into a DEM (heights + per-cell counts + fill mask)."""
+    """Turn a point cloud, mesh, raster or ROS bag message into a DEM (heights + per-cell counts + fill mask)."""
     import numpy as np
 
     from ..errors import InputError
     from ..terrain.io import save_terrain
     from ..terrain.io.importer import import_terrain, source_kind
+    from ..terrain.io.ros.bags import is_bag
     from ..terrain.io.transforms import pose_at_stamp, transform_from_text
 
     if resolution <= 0:
@@ -124,7 +150,16 @@ def import_(
     out_suffix = output.suffix.lower()
     if out_suffix not in (".npz", ".tif", ".tiff"):
         raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
-    kind = source_kind(source)
+    picked = None
+    if is_bag(source):
+        picked, kind = _pick_bag_message(source, topic, layer, index, stamp, poses)
+        # --stamp picked the message; with --poses the message's stamp finds the pose
+        stamp = picked.stamp if poses is not None else None
+    else:
+        given = [name for name, value in (("--topic", topic), ("--layer", layer), ("--index", index)) if value is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for ROS bags only (.bag, a ROS 2 folder, .mcap); {source.name} is not one")
+        kind = source_kind(source)
     matrix = None
     if transform is not None and poses is not None:
         raise InputError("give either --transform or --poses, not both")
@@ -154,7 +189,26 @@ def import_(
             raise InputError(f"{', '.join(given)} apply to point clouds; {source.name} is a {kind}")
     tiles = _tiling(tile)
     hr = _numbers(height_range, "--height-range", (2,))
-    layers = import_terrain(source, resolution, tile=tiles, pitch=pitch, height_range=hr, **options)
+    extra = {}
+    if picked is not None:
+        from ..terrain.io.importer import points_to_dem
+        from ..terrain.io.ros.dems import dem_from_gridmap, points_from_bag_message
+
+        if tiles != (1, 1) or pitch is not None or hr is not None:
+            raise InputError("--tile, --pitch and --height-range do not apply to bag messages")
+        if kind == "cloud":
+            try:
+                layers = points_to_dem(points_from_bag_message(picked), resolution, **options)
+            except InputError as exc:
+                raise InputError(f"{source} {topic}: {exc}") from None
+        else:
+            from_gridmap = dem_from_gridmap(picked, layer or "elevation")
+            layers, extra = from_gridmap.dem, from_gridmap.extra
+            typer.echo(f"{source} {topic}: message {picked.index + 1} of {picked.count}, stamp {picked.stamp:.6f} s, "
+                       f"frame {from_gridmap.gridmap.frame_id or '(none)'}, layers {', '.join(from_gridmap.gridmap.layers)}"
+                       + (" (rotated map resampled to the frame's axes)" if from_gridmap.gridmap.resampled else ""))
+    else:
+        layers = import_terrain(source, resolution, tile=tiles, pitch=pitch, height_range=hr, **options)
     if kind != "cloud" and max_hole > 0:
         from ..terrain.clouds import DemLayers, fill_holes
         from ..terrain.dem import Terrain
@@ -163,7 +217,7 @@ def import_(
         layers = DemLayers(Terrain(h, layers.terrain.resolution, layers.terrain.origin), layers.counts,
                            layers.filled | filled)
     terrain = layers.terrain
-    save_terrain(terrain, output, layers=layers.layers())
+    save_terrain(terrain, output, layers={**layers.layers(), **extra})
     rows, cols = terrain.shape
     typer.echo(f"wrote {output}: {kind} {source.name} -> {rows} x {cols} cells at {terrain.resolution:g} m, "
                f"heights [{np.nanmin(terrain.heights):.3f}, {np.nanmax(terrain.heights):.3f}] m, "
@@ -175,17 +229,69 @@ def import_(
         typer.echo(f"wrote {png}")
 
 
+@app.command("export")
+def export(
+    dem: Path = typer.Argument(..., help="DEM file (.npz keeps its extra layers, .tif, .png)"),
+    bag: Path = typer.Option(..., "--bag", help="bag to write: .bag (ROS 1), .mcap or a folder name (ROS 2)"),
+    ros: int = typer.Option(None, "--ros", help="1 or 2 (checked against the name; default: by the name)"),
+    topic: str = typer.Option("/grid_map", "--topic", help="topic of the GridMap message"),
+    layer: str = typer.Option("elevation", "--layer", help="name of the height layer"),
+    frame: str = typer.Option("map", "--frame", help="frame_id of the message header"),
+    stamp: float = typer.Option(0.0, "--stamp", help="header and bag time, s since the epoch"),
+    resolution: float = typer.Option(None, help="PNG heightmaps without stored metadata: metres per pixel"),
+    height_range: str = typer.Option(None, help="PNG heightmaps without stored metadata: z_min,z_max, m"),
+):
+    """Write a DEM as one grid_map_msgs/GridMap message (every extra layer of a .npz comes along)."""
+    from ..errors import InputError
+    from ..terrain.io import load_dem_layers
+    from ..terrain.io.npz import read_npz_layers
+    from ..terrain.io.ros.dems import write_dem_bag
+
+    layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
+    extra = read_npz_layers(dem) if dem.suffix.lower() == ".npz" else layers.layers()
+    if stamp < 0:
+        raise InputError(f"--stamp must be >= 0 s, got {stamp:g}")
+    out = write_dem_bag(bag, layers.terrain, extra, topic=topic, layer=layer, frame_id=frame, stamp=stamp, ros=ros)
+    rows, cols = layers.terrain.shape
+    typer.echo(f"wrote {out}: {topic} grid_map_msgs/GridMap, {cols} x {rows} cells (x by y) at "
+               f"{layers.terrain.resolution:g} m, layers {', '.join([layer, *extra])}, frame {frame}")
+
+
+def _show_bag(source: Path, topic: str | None, layer: str | None, index: int | None, stamp: float | None):
+    """The DEM of a GridMap message and the lines that describe the message."""
+    from ..errors import InputError
+    from ..terrain.io.ros.bags import describe_topics, list_topics
+    from ..terrain.io.ros.dems import dem_from_gridmap, read_bag_message
+
+    if topic is None:
+        raise InputError(f"{source} is a bag: choose a GridMap topic with --topic; it holds: "
+                         f"{describe_topics(list_topics(source))}")
+    picked = read_bag_message(source, topic, stamp=stamp, index=index)
+    got = dem_from_gridmap(picked, layer or "elevation")
+    g = got.gridmap
+    lines = [f"  message     {picked.index + 1} of {picked.count} on {topic} (ROS {picked.ros}), stamp "
+             f"{picked.stamp:.6f} s, frame {g.frame_id or '(none)'}"
+             + (", rotated map resampled to the frame's axes" if g.resampled else ""),
+             f"  layers      {', '.join(g.layers)} (heights from {got.layer}; basic: {', '.join(g.basic_layers) or '-'})"]
+    return got.dem, lines
+
+
 @app.command("show")
 def show(
-    dem: Path = typer.Argument(..., help="DEM file (.npz, .tif, .png)"),
-    png: Path = typer.Option(None, "-o", "--png", help="shaded-relief PNG to write (default: DEM name + .png)"),
+    dem: Path = typer.Argument(..., help="DEM file (.npz, .tif, .png) or ROS bag (.bag, ROS 2 folder, .mcap)"),
+    png: Path = typer.Option(None, "-o", "--png", help="shaded-relief PNG to write (default: DEM name + .png; "
+                                                       "a bag: BAG_TOPIC.png in the current folder)"),
     no_png: bool = typer.Option(False, "--no-png", help="print the statistics only"),
     window: float = typer.Option(0.5, help="side of the local windows for slope/roughness statistics, m"),
     resolution: float = typer.Option(None, help="PNG heightmaps without stored metadata: metres per pixel"),
     height_range: str = typer.Option(None, help="PNG heightmaps without stored metadata: z_min,z_max, m"),
     as_json: bool = typer.Option(False, "--json", help="print the statistics as JSON"),
+    topic: str = typer.Option(None, "--topic", help="bag: GridMap topic"),
+    layer: str = typer.Option(None, "--layer", help="bag: height layer (default elevation)"),
+    index: int = typer.Option(None, "--index", help="bag: the topic's K-th message (default: the last)"),
+    stamp: float = typer.Option(None, "--stamp", help="bag: the message nearest this time, s"),
 ):
-    """Print a DEM's size, resolution, heights, unknown fraction, slope and roughness; draw it."""
+    """Print a DEM's size, resolution, heights, unknown fraction, slope, roughness and layers; draw it."""
     import json
 
     from ..errors import InputError
@@ -196,12 +302,31 @@ def show(
         raise InputError(f"--window must be > 0 m, got {window:g}")
     if resolution is not None and resolution <= 0:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
-    layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
+    from ..terrain.io.ros.bags import is_bag
+
+    bag_lines = []
+    if is_bag(dem):
+        layers, bag_lines = _show_bag(dem, topic, layer, index, stamp)
+    else:
+        given = [n for n, v in (("--topic", topic), ("--layer", layer), ("--index", index), ("--stamp", stamp))
+                 if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for ROS bags only; {dem.name} is not one")
+        layers = load_dem_layers(dem, resolution=resolution,
+                                 height_range=_numbers(height_range, "--height-range", (2,)))
+        if dem.suffix.lower() == ".npz":
+            from ..terrain.io.npz import read_npz_layers
+
+            names = list(read_npz_layers(dem))
+            bag_lines = [f"  layers      heights{', ' if names else ''}{', '.join(names)}"]
     terrain = layers.terrain
     info = terrain_summary(terrain, window)
     info["filled_cells"] = int(layers.filled.sum())
     if not no_png:
-        if png is None:
+        if png is None and is_bag(dem):
+            # a bag's picture goes to the current folder, named after the bag and topic, never into the bag's folder
+            png = Path(f"{dem.stem}{topic.replace('/', '_')}.png")
+        elif png is None:
             png = dem.with_name(dem.stem + ("_relief.png" if dem.suffix.lower() == ".png" else ".png"))
         from ..viz.relief import save_relief_png
 
@@ -229,5 +354,7 @@ def show(
     typer.echo(f"  local slope      {fmt(info['local_slope_deg'], 'deg')}  ({info['window']:g} m windows, "
                f"{info['local_windows']})")
     typer.echo(f"  local roughness  {fmt(info['local_roughness'], 'm')}")
+    for line in bag_lines:
+        typer.echo(line)
     if "png" in info:
         typer.echo(f"wrote {info['png']}")
