@@ -1,12 +1,12 @@
-"""Benchmark of the quasi-static stabiliser (issue 3): throughput, scaling with N and DEM size,
-and the physics pipeline side by side in the same run.
+"""Benchmark of the quasi-static stabiliser (issue 10): the figures the issue asks for, printed.
 
 talos on a 10 m x 10 m, 0.05 m rough DEM (0.05 m roughness, 0.2 m correlation). Every figure is
-the full assessment (stable pose, bogies, flippers by Algorithm 2, contacts, G, O, A) and the
-median of ``--repeats`` runs; compile time is reported apart (numba caches it on disk).
+the full assessment (stable pose, bogies, flippers by Algorithm 2, G, O, A) and the median of
+``--repeats`` runs, wall time on this machine (its CPUs and load are printed: the machine is
+shared, so the CPU time of this process is printed beside the wall time).
 
-    .venv/bin/python bench/bench_quasistatic.py                 # about 3 minutes on 2 cores
-    .venv/bin/python bench/bench_quasistatic.py --map-states 640000   # the full 200 x 200 x 16 map
+    .venv/bin/python bench/bench_quasistatic.py                 # a few minutes on 2 cores
+    .venv/bin/python bench/bench_quasistatic.py --quick         # smaller N, for a smoke run
 """
 
 from __future__ import annotations
@@ -14,14 +14,20 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
 
+from tracktrav.maps import candidate_arcs, cost_map
 from tracktrav.pipeline import assess_many
-from tracktrav.quasistatic import assess_batch
+from tracktrav.quasistatic import stable_states
 from tracktrav.robot.model import RobotModel
 from tracktrav.terrain import generators as gen
+
+TARGETS = {"states_per_s": 50_000, "map_s": 3.0, "arcs_ms": 10.0, "compile_s": 30.0}
 
 
 def states_in(terrain, robot, n, rng, span=None):
@@ -34,20 +40,41 @@ def states_in(terrain, robot, n, rng, span=None):
 
 
 def timed(fn, repeats):
-    ts = []
+    """(median wall s, median CPU s of this process, last result)."""
+    walls, cpus = [], []
+    out = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), out
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return float(np.median(walls)), float(np.median(cpus)), out
+
+
+COLD = """
+import time, numpy as np
+t0 = time.perf_counter()
+from tracktrav.quasistatic import stable_states
+from tracktrav.robot.model import RobotModel
+from tracktrav.terrain import generators as gen
+stable_states(gen.plane(3.0, 0.05), RobotModel.load("talos"), np.zeros((1, 3)))
+print(time.perf_counter() - t0)
+"""
+
+
+def cold_compile_seconds() -> float:
+    """First call in a fresh process with an empty numba cache (compiles every kernel)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = subprocess.run([sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--map-states", type=int, default=64_000,
-                    help="states of the map-sized batch (the issue's map is 640000; default a tenth, extrapolated)")
-    ap.add_argument("--physics-states", type=int, default=50)
+    ap.add_argument("--quick", action="store_true", help="smaller N and map, for a smoke run")
+    ap.add_argument("--physics-states", type=int, default=40)
     args = ap.parse_args()
     import numba
 
@@ -58,54 +85,60 @@ def main():
     rng = np.random.default_rng(0)
     print(f"terrain: {terrain.shape[0]} x {terrain.shape[1]} cells at {terrain.resolution} m; robot talos")
 
+    cold = cold_compile_seconds()
+    print(f"compilation, cold (empty cache, fresh process): {cold:.1f} s (target <= {TARGETS['compile_s']:.0f} s: "
+          f"{'met' if cold <= TARGETS['compile_s'] else 'NOT met'})")
     t0 = time.perf_counter()
-    for sampling in ("fine", "coarse"):
-        assess_batch(terrain, robot, states_in(terrain, robot, 4, rng), sampling=sampling)
-    print(f"first call (compile or load the numba cache): {time.perf_counter() - t0:.1f} s")
+    stable_states(terrain, robot, states_in(terrain, robot, 4, rng))
+    print(f"first call in this process (numba cache on disk): {time.perf_counter() - t0:.1f} s")
 
-    print("\nthroughput vs N (full assessment, keep_contacts=False):")
-    rates = {}
-    for sampling in ("coarse", "fine"):
-        for n in (1_000, 4_000, 16_000):
-            st = states_in(terrain, robot, n, rng)
-            dt, b = timed(lambda: assess_batch(terrain, robot, st, sampling=sampling, keep_contacts=False),
-                          args.repeats)
-            rates[(sampling, n)] = n / dt
-            print(f"  {sampling:6s} N={n:6d}: {dt:7.3f} s  {n / dt:9.0f} states/s  ({1e6 * dt / n:6.1f} us/state; "
-                  f"median LM iterations {np.median(b.steps):.0f}, converged {b.converged.mean():.1%})")
-    st = states_in(terrain, robot, 4_000, rng)
-    dt, _ = timed(lambda: assess_batch(terrain, robot, st, keep_contacts=True), args.repeats)
-    print(f"  coarse N=  4000 with contacts kept (the default call): {4000 / dt:9.0f} states/s")
+    n_big = 10_000 if args.quick else 100_000
+    st = states_in(terrain, robot, n_big, rng)
+    wall, cpu, b = timed(lambda: assess_many(terrain, robot, st, method="quasistatic"), args.repeats)
+    rate = n_big / wall
+    print(f"\nassess_many(method='quasistatic') on {n_big} random independent states: {wall:.2f} s wall = "
+          f"{rate:.0f} states/s ({1e6 * cpu / n_big:.1f} us CPU per state; mean support-solve steps "
+          f"{b.steps.mean():.1f}; status {dict(zip(*np.unique(b.status, return_counts=True)))})")
+    print(f"  target >= {TARGETS['states_per_s']} states/s: {'met' if rate >= TARGETS['states_per_s'] else 'NOT met'}")
 
-    print("\ntime vs DEM size (same 4000 states in the central 4 m x 4 m):")
+    print("\ntime vs N (stable_states, contacts not kept):")
+    for n in (1_000, 4_000, 16_000, 64_000)[: 3 if args.quick else 4]:
+        st = states_in(terrain, robot, n, rng)
+        wall, cpu, _ = timed(lambda: stable_states(terrain, robot, st, keep_contacts=False), args.repeats)
+        print(f"  N={n:6d}: {wall:7.3f} s  {n / wall:9.0f} states/s  ({1e6 * cpu / n:6.1f} us CPU per state)")
+
+    print("\ntime vs DEM size (the same 4000 states in the central 4 m x 4 m):")
     st = states_in(gen.plane(4.0, 0.05), robot, 4_000, rng, span=2.0)
     for size in (5.0, 10.0, 20.0, 40.0):
         t = gen.rough(size, 0.05, roughness=0.05, correlation_length=0.2, rng=2)
-        assess_batch(t, robot, st[:2])  # terrain tables
-        dt, _ = timed(lambda: assess_batch(t, robot, st, keep_contacts=False), args.repeats)
-        print(f"  {size:4.0f} m ({t.shape[0]:4d} x {t.shape[1]:4d} cells): {dt:6.3f} s  {4000 / dt:8.0f} states/s")
+        stable_states(t, robot, st[:2])  # the terrain's tables
+        wall, cpu, _ = timed(lambda: stable_states(t, robot, st, keep_contacts=False), args.repeats)
+        print(f"  {size:4.0f} m ({t.shape[0]:4d} x {t.shape[1]:4d} cells): {wall:6.3f} s  {4000 / wall:8.0f} states/s")
 
-    n_map = args.map_states
-    st = states_in(terrain, robot, n_map, rng)
+    side = 50 if args.quick else 200
+    window = terrain.window(0.0, 0.0, side * terrain.resolution / 2 + robot.reach + 3 * terrain.resolution)
     t0 = time.perf_counter()
-    assess_batch(terrain, robot, st, sampling="coarse", keep_contacts=False)
+    cmap = cost_map(window, robot, yaws=16, method="quasistatic")
     dt = time.perf_counter() - t0
-    extra = "" if n_map == 640_000 else f"; 640000 states extrapolated linearly: {dt * 640_000 / n_map:.0f} s"
-    print(f"\nmap-sized batch, coarse sampling: {n_map} states in {dt:.1f} s ({n_map / dt:.0f} states/s){extra}")
+    n_states = cmap.valid.size
+    print(f"\ncost_map on a {window.shape[0]} x {window.shape[1]} cell window x 16 yaws ({n_states} states, "
+          f"{cmap.valid.mean():.0%} valid) with the aggregated layers: {dt:.1f} s ({n_states / dt:.0f} states/s)")
+    print(f"  target (200 x 200 x 16 = 640000 states) <= {TARGETS['map_s']:.0f} s: "
+          f"{'met' if (n_states >= 640_000 and dt <= TARGETS['map_s']) else 'NOT met'}")
+
+    candidate_arcs(terrain, robot, 0.0, 0.0, 0.3, arcs=15, length=2.0, step=0.05, method="quasistatic")
+    wall, _, arcs = timed(lambda: candidate_arcs(terrain, robot, 0.0, 0.0, 0.3, arcs=15, length=2.0, step=0.05,
+                                                 method="quasistatic"), max(args.repeats, 5))
+    print(f"\ncandidate_arcs: 15 arcs of 2 m every 5 cm: {1e3 * wall:.1f} ms (target <= {TARGETS['arcs_ms']:.0f} ms: "
+          f"{'met' if 1e3 * wall <= TARGETS['arcs_ms'] else 'NOT met'})")
 
     n_phys = args.physics_states
     st = states_in(terrain, robot, n_phys, rng)
     assess_many(terrain, robot, st[:1], method="physics", workers=1)  # compile the MuJoCo scene
-    dt_p, pb = timed(lambda: assess_many(terrain, robot, st, method="physics", workers=2), 1)
-    dt_q, _ = timed(lambda: assess_batch(terrain, robot, st), args.repeats)
-    phys_rate = n_phys / dt_p
-    print(f"\nphysics (MuJoCo, 2 worker processes): {n_phys} states in {dt_p:.1f} s = {phys_rate:.1f} states/s "
-          f"({pb.valid.sum()} valid)")
-    best = max(rates.values())
-    print(f"quasistatic / physics states per second: fine N=16000 {rates[('fine', 16_000)] / phys_rate:.0f}x, "
-          f"coarse N=16000 {rates[('coarse', 16_000)] / phys_rate:.0f}x (best {best:.0f} states/s)")
-    print(f"targets: >= 200000 states/s -> {'met' if best >= 200_000 else 'NOT met'}; >= 1000x physics -> "
-          f"{'met' if best / phys_rate >= 1000 else 'NOT met'}")
+    dt_p, _, pb = timed(lambda: assess_many(terrain, robot, st, method="physics", workers=2), 1)
+    dt_q, _, _ = timed(lambda: assess_many(terrain, robot, st, method="quasistatic"), args.repeats)
+    print(f"\nside by side on {n_phys} states: physics (MuJoCo, 2 processes) {n_phys / dt_p:.1f} states/s, "
+          f"quasistatic {n_phys / dt_q:.0f} states/s (a small batch; the large-N rate above is {rate:.0f})")
 
 
 if __name__ == "__main__":

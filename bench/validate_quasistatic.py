@@ -26,14 +26,23 @@ from pathlib import Path
 
 import numpy as np
 
+from tracktrav.options import AssessOptions
 from tracktrav.pipeline import assess_many
-from tracktrav.quasistatic import assess_batch
 from tracktrav.robot.model import RobotModel
 from tracktrav.terrain import generators as gen
 
 ROOT = Path(__file__).resolve().parents[1]
 NIST = ROOT.parent / "shared" / "data" / "nist"
-TARGETS = {"median_angle_deg": 0.5, "p95_angle_deg": 2.0, "p95_dz_m": 0.02}
+#: issue 10's targets, over the unambiguous states
+TARGETS = {"median_angle_deg": 0.2, "p95_angle_deg": 2.0, "p95_dz_m": 0.02}
+#: the two changed starts of physics that measure how well defined a rest is (2 mm lower, 0.3 deg
+#: more roll), and the spread between the three physics runs past which a state is ambiguous
+PERTURBED = (AssessOptions(drop_height=0.003), AssessOptions(overlay_roll=float(np.radians(0.3))))
+AMBIGUOUS_DEG = 2.0
+
+
+def assess_batch(terrain, robot, states):
+    return assess_many(terrain, robot, states, method="quasistatic")
 
 
 def _states_in(terrain, robot, n, rng, margin=0.25):
@@ -104,6 +113,7 @@ def main():
         p = assess_many(terrain, robot, states, method="physics", workers=1)
         t_phys += time.perf_counter() - t0
         n_phys += len(states)
+        perturbed = [assess_many(terrain, robot, states, method="physics", workers=2, options=o) for o in PERTURBED]
         t0 = time.perf_counter()
         q = assess_batch(terrain, robot, states)
         t_qs += time.perf_counter() - t0
@@ -131,6 +141,10 @@ def main():
                 if name in ("z", "roll", "pitch"):
                     r[f"abs_d{name}{unit}_at_drifted"] = float(abs(getattr(p, name)[i] - getattr(qd, name)[i]) * scale)
             r["abs_dangle_deg"] = max(r["abs_droll_deg"], r["abs_dpitch_deg"])
+            runs = [(p.roll[i], p.pitch[i])] + [(b.roll[i], b.pitch[i]) for b in perturbed]
+            spread = max(np.degrees(max(abs(a[0] - c[0]), abs(a[1] - c[1]))) for a in runs for c in runs)
+            r["physics_spread_deg"] = float(spread) if np.isfinite(spread) else float("inf")
+            r["ambiguous"] = bool(not spread <= AMBIGUOUS_DEG)
             r["abs_dbogie_deg"] = float(np.degrees(np.abs(p.bogie_angles[i] - q.bogie_angles[i]).max()))
             r["abs_dflipper_deg"] = float(np.degrees(np.abs(p.flipper_angles[i] - q.flipper_angles[i]).max()))
             rows.append(r)
@@ -148,9 +162,14 @@ def main():
     families = {f: summarise([r for r in valid if r["family"] == f], keys)
                 for f in dict.fromkeys(r["family"] for r in valid)}
     counts = {f: sum(r["family"] == f for r in valid) for f in families}
-    angles = [r["abs_droll_deg"] for r in valid] + [r["abs_dpitch_deg"] for r in valid]
+    clear = [r for r in valid if not r["ambiguous"]]
+    angles = [r["abs_droll_deg"] for r in clear] + [r["abs_dpitch_deg"] for r in clear]
     met = {"median_angle_deg": _pct(angles, 50), "p95_angle_deg": _pct(angles, 95),
-           "p95_dz_m": overall["abs_dz_m"]["p95"]}
+           "p95_dz_m": _pct([r["abs_dz_m"] for r in clear], 95)}
+    ambiguous_share = {f: float(np.mean([r["ambiguous"] for r in valid if r["family"] == f])) for f in families}
+    planes = [r for r in valid if r["family"] == "plane"]
+    plane_check = {"max_angle_deg": max(r["abs_dangle_deg"] for r in planes) if planes else float("nan"),
+                   "max_dz_m": max(r["abs_dz_m"] for r in planes) if planes else float("nan")}
 
     def measured(subset):
         ang = [r["abs_droll_deg"] for r in subset] + [r["abs_dpitch_deg"] for r in subset]
@@ -159,6 +178,8 @@ def main():
 
     subsets = {
         "all": measured(valid),
+        "unambiguous (the targets)": measured(clear),
+        "ambiguous": measured([r for r in valid if r["ambiguous"]]),
         "physics converged": measured([r for r in valid if r["phys_converged"]]),
         "physics converged, drift < 2 cm": measured([r for r in valid if r["phys_converged"] and r["drift_xy_m"] < 0.02]),
         "synthetic only (no NIST tiles)": measured([r for r in valid if r["family"] != "nist"]),
@@ -168,7 +189,8 @@ def main():
     summary = {
         "robot": args.robot, "states": len(rows), "valid": len(valid), "counts": counts,
         "machine": {"processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count()},
-        "targets": TARGETS, "measured": met,
+        "targets": TARGETS, "measured": met, "ambiguous_share": ambiguous_share, "planes": plane_check,
+        "ambiguous_threshold_deg": AMBIGUOUS_DEG,
         "targets_met": {k: bool(met[k] <= TARGETS[k]) for k in TARGETS},
         "overall": overall, "families": families, "subsets": subsets,
         "physics_states_per_s": n_phys / t_phys, "quasistatic_states_per_s_incl_compile": n_phys / t_qs,
@@ -234,15 +256,23 @@ def write_markdown(path, s, valid):
         "Both methods at the same prescribed (x, y, yaw); physics = MuJoCo Algorithm 1 + 2 with default "
         "`AssessOptions`. Per-state rows: `quasistatic-validation.csv`; summary: `quasistatic-validation.json`.",
         "",
-        "## Targets (issue 3)",
+        "## Targets (issue 10), over the unambiguous states",
+        "",
+        f"A state is ambiguous when physics started three ways (as given, {1000 * (0.005 - PERTURBED[0].drop_height):.0f} mm "
+        f"lower, {np.degrees(PERTURBED[1].overlay_roll):.1f} deg more roll) rests at poses more than "
+        f"{AMBIGUOUS_DEG:.0f} deg apart: its rest is not well defined, and no single answer can match it.",
         "",
         "| measure | target | measured | met |",
         "|---|---|---|---|",
-        f"| median angle difference (roll and pitch) | <= 0.5 deg | {s['measured']['median_angle_deg']:.3f} deg | "
+        f"| median angle difference (roll and pitch) | <= 0.2 deg | {s['measured']['median_angle_deg']:.3f} deg | "
         f"{s['targets_met']['median_angle_deg']} |",
         f"| 95th percentile angle difference | <= 2 deg | {s['measured']['p95_angle_deg']:.3f} deg | "
         f"{s['targets_met']['p95_angle_deg']} |",
         f"| 95th percentile abs(dz) | <= 2 cm | {100 * s['measured']['p95_dz_m']:.2f} cm | {s['targets_met']['p95_dz_m']} |",
+        f"| planes: largest angle / abs(dz) | <= 0.05 deg / 0.5 mm | {s['planes']['max_angle_deg']:.3f} deg / "
+        f"{1000 * s['planes']['max_dz_m']:.2f} mm | {s['planes']['max_angle_deg'] <= 0.05 and s['planes']['max_dz_m'] <= 5e-4} |",
+        "",
+        "Ambiguous share per terrain kind: " + ", ".join(f"{f} {100 * v:.0f} %" for f, v in s["ambiguous_share"].items()) + ".",
         "",
         "## Distributions (median / p95 / max of the absolute difference)",
         "",

@@ -26,6 +26,8 @@ class AssessOptions:
         is 3; 50 stays available.
     drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
         The overlay is level with the best-fit plane of the terrain under the robot (bogies at 0).
+    overlay_roll : rad added to the overlay's roll (default 0): a small change of the start, to
+        measure how sensitive a rest is to it (bench/validate_quasistatic.py).
     patch_margin : m of terrain simulated beyond the robot's reach.
 
     Algorithm 2:
@@ -46,6 +48,7 @@ class AssessOptions:
     max_steps: int = 600
     friction: float = 3.0
     drop_height: float = 0.005
+    overlay_roll: float = 0.0
     patch_margin: float = 0.15
     flipper_tolerance: float | None = 0.0005
     clearance_spacing: float = 0.02
@@ -61,6 +64,8 @@ class AssessOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise InputError(f"option {name} must be an integer >= 1, got {value!r}")
+        if not isinstance(self.overlay_roll, (int, float)) or not abs(self.overlay_roll) <= 0.2:
+            raise InputError(f"option overlay_roll must be a number of at most 0.2 rad in size, got {self.overlay_roll!r}")
         if self.drop_height < 0:
             raise InputError(f"option drop_height must be >= 0, got {self.drop_height!r}")
         if self.weights is not None and (len(self.weights) != 3 or min(self.weights) < 0 or sum(self.weights) <= 0):

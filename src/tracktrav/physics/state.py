@@ -60,6 +60,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
     scene.load_patch(patch.heights_local)
     xl, yl = np.array([x, y]) - patch.frame.offset[:2]
     roll0, pitch0 = plane_orientation(patch, robot, xl, yl, yaw)
+    roll0 += options.overlay_roll
     bogies0 = np.zeros(len(robot.bogie_tracks))
     z0 = overlay_height(patch, robot, xl, yl, yaw, roll0, pitch0, bogies0, options.drop_height)
     reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw, bogies0)

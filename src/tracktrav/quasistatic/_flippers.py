@@ -142,9 +142,20 @@ def entry_angle(robot, grid, k, alpha0, Af, cf, out_vertex):
     rc = r_tip * grid.inv_res
     best = math.inf
     two_pi = 2.0 * math.pi
+    # only vertices within the flipper's width can enter: |q1| <= half_w, and a vertex that can enter
+    # is within r_tip of the pivot, so |a dx + b dy| <= half_w + |Af[2, 1]| r_tip (a, b = Af[0:2, 1])
+    la, lb = Af[0, 1], Af[1, 1]
+    band = half_w + abs(Af[2, 1]) * r_tip
     for i in range(max(0, int(math.ceil(fy - rc))), min(rows - 1, int(math.floor(fy + rc))) + 1):
         dy = grid.origin_y + i * grid.resolution - cf[1]
-        for j in range(max(0, int(math.ceil(fx - rc))), min(cols - 1, int(math.floor(fx + rc))) + 1):
+        j_lo, j_hi = fx - rc, fx + rc
+        if abs(la) > 1e-9:
+            e0, e1 = (-band - lb * dy) / la, (band - lb * dy) / la
+            j_lo = max(j_lo, fx + min(e0, e1) * grid.inv_res)
+            j_hi = min(j_hi, fx + max(e0, e1) * grid.inv_res)
+        elif abs(lb * dy) > band:
+            continue
+        for j in range(max(0, int(math.ceil(j_lo))), min(cols - 1, int(math.floor(j_hi))) + 1):
             h = heights[i, j]
             if h != h:
                 continue

@@ -45,7 +45,7 @@ OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER = range(5)
 Workspace = namedtuple("Workspace", [
     "R", "dRr", "dRp", "T", "cq", "sq", "pb",  # pose
     "theta_ref", "trial", "dx", "grad", "grad_t", "hq", "active", "lam", "row",  # solve
-    "gaps", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b",  # constraints
+    "gaps", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b", "row_id", "prev_ids", "warm",  # constraints
     "cand", "hull_index", "angles", "under", "Af", "cf", "vertex",  # stages 3-5
 ])
 
@@ -65,6 +65,7 @@ def new_workspace(robot, vertex_capacity):
         np.empty(n_pts), np.empty(n_pts, np.int64), np.empty((vertex_capacity, 4)), np.empty(vertex_capacity),
         np.empty(vertex_capacity, np.int64), np.zeros(3, np.int64),
         np.empty((n_pts + vertex_capacity + 2 * n, n)), np.empty(n_pts + vertex_capacity + 2 * n),
+        np.empty(n_pts + vertex_capacity + 2 * n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
         np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
         np.empty((3, 3)), np.empty(3), np.empty(3))
 
@@ -116,8 +117,7 @@ def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hi
         com[r] /= mtot
     # chassis and tracks: samples and vertices at the final pose (`lift_out` left their gaps in ws);
     # the flippers' samples at their start angles are not the final flippers
-    n_base = robot.pts.shape[0] - robot.flip_verts.shape[0]
-    for i in range(n_base):
+    for i in range(robot.n_base_pts):
         if ws.gaps[i] < CONTACT_GAP:
             to_base(robot.pts[i], robot.pts_root[i], robot.bogie_pivot, cq, sq, pb)
             for r in range(3):
@@ -157,7 +157,8 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
         return (S_UNKNOWN if code == FOOTPRINT_UNKNOWN else S_OFF_MAP), 0, 0, 0
     n = 3 + robot.coupling.shape[1]
     theta = np.empty(n)
-    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta,
+                                      np.zeros(robot.coupling.shape[1]))
     if status == LEFT_TERRAIN:
         return S_LEFT_TERRAIN, iters, 0, 0
     lift = lift_out(robot, grid, x, y, yaw, nv, ws, theta)

@@ -56,7 +56,7 @@ def _cholesky_solve(M, k, rhs, out, work):
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_qp(h, g, A, b, m, x, active, lam):
+def solve_qp(h, g, A, b, m, x, active, lam, warm, n_warm):
     """Solve the QP of the module docstring over the first ``m`` rows of ``A``, ``b``.
 
     Parameters
@@ -68,6 +68,9 @@ def solve_qp(h, g, A, b, m, x, active, lam):
     x : ndarray (n,), receives the solution.
     active : ndarray (n,), int64, receives the active rows (the first ``k`` entries).
     lam : ndarray (n,), receives their multipliers (>= 0).
+    warm, n_warm : rows to try first (for example the previous solve's active rows), in order:
+        each still violated is added before any scan for the most violated row. The solution is
+        the same (the QP's is unique); only the work to reach it changes.
 
     Returns
     -------
@@ -85,17 +88,26 @@ def solve_qp(h, g, A, b, m, x, active, lam):
     r = np.empty(n)
     z = np.empty(n)
     k = 0
+    w = 0
     for it in range(MAX_ACTIVATIONS):
-        # the most violated row, its violation measured in metres of gap
         p = -1
-        worst = -FEAS_TOL
-        for i in range(m):
+        while p < 0 and w < n_warm:  # a warm row that is still violated
+            i = warm[w]
+            w += 1
             s = -b[i]
             for a in range(n):
                 s += A[i, a] * x[a]
-            if s < worst:
-                worst = s
+            if s < -FEAS_TOL:
                 p = i
+        if p < 0:  # the most violated row, its violation measured in metres of gap
+            worst = -FEAS_TOL
+            for i in range(m):
+                s = -b[i]
+                for a in range(n):
+                    s += A[i, a] * x[a]
+                if s < worst:
+                    worst = s
+                    p = i
         if p < 0:
             return OK, k, it
         lam_p = 0.0

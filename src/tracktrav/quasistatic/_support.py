@@ -86,7 +86,7 @@ def set_frame(theta, x, y, yaw, coupling, frame):
 
 
 @numba.njit(cache=True, nogil=True)
-def sample_gaps(robot, grid, frame, idx, count, want, A, b, gaps, tau):
+def sample_gaps(robot, grid, frame, idx, count, want, A, b, gaps, tau, row_id):
     """Gaps (m) of contact samples above the surface at the pose ``frame``, one loop for many.
 
     Parameters
@@ -95,6 +95,7 @@ def sample_gaps(robot, grid, frame, idx, count, want, A, b, gaps, tau):
     want : also write the gradient by theta of each gap below ``tau`` (m) as a row of ``A`` and
         -gap into ``b`` (rows 0.., in the order evaluated).
     gaps : ndarray (P,), receives each evaluated sample's gap.
+    row_id : ndarray, receives the sample index of each row written.
 
     Returns
     -------
@@ -130,6 +131,7 @@ def sample_gaps(robot, grid, frame, idx, count, want, A, b, gaps, tau):
         if want and gap < tau:
             t = m
             m += 1
+            row_id[t] = i
             A[t, 0] = 1.0
             A[t, 1] = ((dRr[2, 0] - hx * dRr[0, 0] - hy * dRr[1, 0]) * p0
                        + (dRr[2, 1] - hx * dRr[0, 1] - hy * dRr[1, 1]) * p1
@@ -151,7 +153,7 @@ def sample_gaps(robot, grid, frame, idx, count, want, A, b, gaps, tau):
 
 
 @numba.njit(cache=True, nogil=True)
-def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau):
+def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_base):
     """Gaps (m) of terrain vertices outside the primitives they were gathered for, one loop for many.
 
     Primitive kind 0: the chassis box seen from below (the vertex's depth under its bottom face,
@@ -164,6 +166,7 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau):
     ----------
     vbuf : ndarray (K, 4) of (x, y, z, primitive); idx, count : as in `sample_gaps`.
     vgaps : ndarray (K,), receives each evaluated vertex's gap.
+    row_id, id_base : each row written gets the id id_base + its vertex's index.
 
     Returns
     -------
@@ -230,6 +233,7 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau):
             for k in range(ns):
                 A[m, 3 + k] = 0.0
         b[m] = -gap
+        row_id[m] = id_base + kv
         if A[m, 0] > 1e-6:
             shift = min(shift, gap / A[m, 0])
         if gap < tau:
@@ -357,11 +361,12 @@ def _evaluate(robot, grid, ws, frame, nv, use_near):
     known terrain.
     """
     if use_near:
-        low, _ = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], False, ws.A, ws.b, ws.gaps, 0.0)
-        _, vshift = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], ws.A, ws.b, ws.vgaps, 0.0)
+        low, _ = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], False, ws.A, ws.b, ws.gaps, 0.0, ws.row_id)
+        _, vshift = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], ws.A, ws.b, ws.vgaps, 0.0,
+                                ws.row_id, 0)
     else:
-        low, _ = sample_gaps(robot, grid, frame, ws.near, -1, False, ws.A, ws.b, ws.gaps, 0.0)
-        _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, -1, ws.A, ws.b, ws.vgaps, 0.0)
+        low, _ = sample_gaps(robot, grid, frame, ws.near, -1, False, ws.A, ws.b, ws.gaps, 0.0, ws.row_id)
+        _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, -1, ws.A, ws.b, ws.vgaps, 0.0, ws.row_id, 0)
     return min(low, vshift)
 
 
@@ -401,7 +406,7 @@ def _step_size(scale, rho_b, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
-def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
+def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
     Parameters
@@ -412,6 +417,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     max_iter : cap on QP steps.
     ws : Workspace (`tracktrav.quasistatic._kernel.new_workspace`).
     theta : ndarray (3 + ns,), receives the pose.
+    s_start : ndarray (ns,), the bogie variables to start from.
 
     Returns
     -------
@@ -430,6 +436,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     # start: level with the best-fit plane under the robot, bogies at zero, lowered to touch
     for a in range(n):
         theta[a] = 0.0
+    for k in range(ns):
+        theta[3 + k] = s_start[k]
     theta[1], theta[2] = initial_orientation(robot, grid, x, y, yaw, robot.base_radius)
     set_frame(theta, x, y, yaw, coupling, frame)
     shift = _evaluate(robot, grid, ws, frame, 0, False)
@@ -440,7 +448,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     for i in range(n_pts):
         ws.gaps[i] -= shift
     nv = gather_vertices(robot, grid, ws.R, ws.T, robot.base_radius, ws.vbuf)
-    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, -1, ws.A, ws.b, ws.vgaps, 0.0)
+    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, -1, ws.A, ws.b, ws.vgaps, 0.0, ws.row_id, 0)
     shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
     theta[0] -= shift
     _collect_near(n_pts, ws, nv, shift)
@@ -451,6 +459,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     set_frame(theta, x, y, yaw, coupling, frame)
     U = potential(robot, theta, ws.R, ws.dRr, ws.dRp, ws.cq, ws.sq, ws.grad, ws.pb)
     mu = weight / MU_START_STEP
+    n_prev = 0
     hq, trial, dx = ws.hq, ws.trial, ws.dx
     A, b = ws.A, ws.b
     for it in range(max_iter):
@@ -462,8 +471,10 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
             for a in range(n):
                 ref[a] = theta[a]
         # linearised gaps of the near samples and vertices, and the bogie limits
-        _, n_s = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], True, A, b, ws.gaps, tau)
-        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, tau)
+        row_id = ws.row_id
+        _, n_s = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], True, A, b, ws.gaps, tau, row_id)
+        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, tau,
+                             row_id[n_s:], n_pts)
         m = n_s + n_v
         for k in range(ns):
             for sign in (1.0, -1.0):
@@ -471,13 +482,26 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
                     A[m, a] = 0.0
                 A[m, 3 + k] = sign
                 b[m] = robot.s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - robot.s_hi[k]
+                row_id[m] = n_pts + nv + 2 * k + (0 if sign > 0 else 1)
                 m += 1
+        # warm start: the rows of the constraints active in the last QP
+        n_warm = 0
+        for t in range(m):
+            rid = row_id[t]
+            for u in range(n_prev):
+                if ws.prev_ids[u] == rid:
+                    ws.warm[n_warm] = t
+                    n_warm += 1
+                    break
         hq[0] = mu
         hq[1] = hq[2] = mu * robot.scale ** 2
         for k in range(ns):
             hq[3 + k] = mu * robot.rho_b ** 2
-        status, _, n_act = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam)
+        status, k_act, n_act = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
         ws.n_near[2] += n_act
+        n_prev = k_act
+        for u in range(k_act):
+            ws.prev_ids[u] = row_id[ws.active[u]]
         if status != 0:
             mu *= 4.0
             if mu > weight / MU_MIN_STEP:

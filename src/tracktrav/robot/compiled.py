@@ -45,6 +45,7 @@ RobotArrays = namedtuple("RobotArrays", [
     "mass_root",        # (B,) int64 root of each body
     # contact samples of the pose solve (chassis, tracks, flippers at their start angles)
     "pts", "pts_root",  # (P, 3) root frames, m; (P,) int64
+    "n_base_pts",       # the first n_base_pts samples are the chassis's and tracks'; the rest the flippers' at start
     # primitives that terrain vertices are tested against (chassis bottom, track stadiums)
     "prim_root", "prim_kind", "prim_center", "prim_half",  # (Q,), (Q,) 0 box / 1 stadium, (Q, 3), (Q, 3)
     # flippers
@@ -242,8 +243,9 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         prim_kind.append(1)
         prim_center.append(np.array([cx, cy, cz]))
         prim_half.append(np.array([t.length / 2, t.width / 2, t.wheel_radius]))
+    n_base_pts = sum(len(p) for p in pts)
     for k in range(nf):
-        v = verts[k]
+        v = verts[k][pivot_corners[k]:]  # the pivot wheel lies inside its track's wheel: never lowest
         pts.append(_flipper_to_root(fl_offset[k], fl_dir[k], v, fl_start[k]))
         roots.append(np.full(len(v), fl_root[k]))
     pts_all = np.ascontiguousarray(np.vstack(pts))
@@ -264,7 +266,7 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         s_lo=s_lo.astype(float), s_hi=s_hi.astype(float),
         bogie_stiffness=np.array([t.bogie.stiffness for t in bogies], dtype=float),
         mass=mass, mass_pos=np.ascontiguousarray(mass_pos), mass_root=mass_root,
-        pts=pts_all, pts_root=roots_all,
+        pts=pts_all, pts_root=roots_all, n_base_pts=int(n_base_pts),
         prim_root=np.asarray(prim_root, np.int64), prim_kind=np.asarray(prim_kind, np.int64),
         prim_center=np.ascontiguousarray(np.vstack(prim_center)), prim_half=np.ascontiguousarray(np.vstack(prim_half)),
         flip_root=fl_root, flip_offset=np.ascontiguousarray(fl_offset), flip_dir=fl_dir, flip_start=fl_start,

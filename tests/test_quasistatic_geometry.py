@@ -1,0 +1,244 @@
+"""Quasi-static geometry against independent judges.
+
+(a) Flipper first contact against MuJoCo's own collision of the same hull: the robot is put in
+    the quasi-static rest pose in the physics scene (patch, scene, `reset_robot`), and MuJoCo must
+    report no flipper-terrain penetration beyond 1 mm just before the returned angle and one just
+    after it, on stairs, a step and a rough patch.
+(b) A robot with six independent bogies assesses under NUMBA_BOUNDSCHECK=1 (fresh compilation in
+    a subprocess): finite poses, and on a plane the analytic pitch.
+(c) On the 3 x 3 NIST stepfield, no DEM vertex lies inside the chassis box or a track stadium at
+    the rest pose (distances computed here from `collision_primitives` and `body_poses`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from tracktrav.options import AssessOptions
+from tracktrav.physics.scene import extract_patch, get_scene
+from tracktrav.physics.settle import reset_robot
+from tracktrav.quasistatic import stable_state, stable_states
+from tracktrav.robot.geometry import body_poses, collision_primitives
+from tracktrav.robot.model import RobotModel
+from tracktrav.terrain import generators as gen
+from tracktrav.transforms import matrix_from_rpy
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return RobotModel.load("talos")
+
+
+# ------------------------------------------------------------------------------ (a) flippers
+def flipper_penetration(scene, angles) -> np.ndarray:
+    """Deepest penetration (m, >= 0) of each flipper into the terrain, as MuJoCo collides them."""
+    m, d = scene.model, scene.data
+    d.qpos[scene.flipper_qpos] = angles
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_collision(m, d)
+    depth = np.zeros(len(angles))
+    for c in d.contact[:d.ncon]:
+        pair = (int(c.geom1), int(c.geom2))
+        if scene.terrain_geom not in pair:
+            continue
+        other = pair[1] if pair[0] == scene.terrain_geom else pair[0]
+        k = scene.geom_flipper[other]
+        if k >= 0:
+            depth[k] = max(depth[k], -float(c.dist))
+    return depth
+
+
+def place_in_scene(terrain, robot, state, options):
+    """The physics scene holding the patch under the state, the robot at its quasi-static pose."""
+    patch = extract_patch(terrain, robot, state.x, state.y, options.patch_margin)
+    scene = get_scene(robot, patch.heights_local.shape[0], terrain.resolution, float(patch.heights_local.max()),
+                      options.timestep, options.friction)
+    scene.load_patch(patch.heights_local)
+    x, y, z = patch.frame.to_local([state.x, state.y, state.z])
+    reset_robot(scene, robot, x, y, z, state.roll, state.pitch, state.yaw, state.bogie_angles)
+    return scene
+
+
+FLIPPER_CASES = [
+    # the issue's stairs: rise 0.17 m, run 0.29 m, robot at the foot facing up (the first riser at
+    # x = 0.5 m; at x = 0.05 m the front flippers meet the nose at their start angle)
+    ("stairs", dict(size=4.0, resolution=0.05, rise=0.17, run=0.29, count=5, start=0.5),
+     [(-0.1, 0.0, 0.0), (-0.2, 0.0, 0.0), (-0.15, 0.1, 0.3), (0.05, 0.0, 0.0)]),
+    ("step", dict(size=4.0, resolution=0.05, height=0.2, position=0.5),
+     [(-0.1, 0.0, 0.0), (-0.05, -0.2, 0.5), (0.0, 0.0, 0.0), (-0.9, 0.0, np.pi)]),
+    ("rough", dict(size=4.0, resolution=0.05, roughness=0.05, correlation_length=0.2, rng=11),
+     [(0.0, 0.0, 0.0), (0.3, -0.4, 1.0), (-0.5, 0.2, -2.0), (0.4, 0.5, 2.5)]),
+]
+
+
+@pytest.mark.parametrize("kind, params, states", FLIPPER_CASES, ids=[c[0] for c in FLIPPER_CASES])
+def test_flipper_first_contact_matches_mujoco(talos, kind, params, states):
+    terrain = gen.make(kind, **params)
+    options = AssessOptions()
+    contacts = 0
+    failures = []
+    for x, y, yaw in states:
+        state, _ = stable_state(terrain, talos, x, y, yaw, options)
+        assert state.status == "rest", (kind, x, y, yaw, state.reason)
+        scene = place_in_scene(terrain, talos, state, options)
+        angles = np.asarray(state.flipper_angles, dtype=float)
+        touching = np.asarray(state.flipper_in_contact, dtype=bool)
+        before = flipper_penetration(scene, angles - 1e-3)
+        after = flipper_penetration(scene, angles + 2e-3)
+        where = (f"({x}, {y}, yaw {np.degrees(yaw):.0f} deg): flippers {np.degrees(angles).round(2)} deg, "
+                 f"in contact {touching.astype(int)}")
+        if np.any(before > 1e-3):
+            failures.append(f"{where}: MuJoCo penetration {(before * 1e3).round(2)} mm at the angle - 1e-3 rad")
+        if not np.all(after[touching] > 0.0):
+            failures.append(f"{where}: no MuJoCo contact at the angle + 2e-3 rad ({(after * 1e3).round(2)} mm)")
+        contacts += int(touching.sum())
+    assert not failures, f"{kind}: " + "; ".join(failures)
+    assert contacts > 0  # the cases do exercise contacts
+
+
+# --------------------------------------------------------------------------- (b) six bogies
+SIX_BOGIES_YAML = textwrap.dedent("""\
+    name: six_bogies
+    chassis: {size: [0.6, 0.28, 0.16], center: [0.0, 0.0, 0.06], mass: 30.0, com: [0.0, 0.0, 0.04]}
+    bogie_differential: false
+    tracks:
+    """) + "".join(
+    f"  - {{name: {side}_{where}, length: 0.14, wheel_radius: 0.06, width: 0.09, lateral_offset: {y},"
+    f" x_offset: {x}, mass: 1.5, bogie: {{pivot: [{x}, {y}, 0.0], limits_deg: [-15, 15], stiffness: {k},"
+    f" damping: 2.0}}}}\n"
+    for side, y in (("left", 0.2), ("right", -0.2))
+    for where, x, k in (("front", 0.22, 0.0), ("middle", 0.0, 5.0), ("rear", -0.22, 0.0))) + textwrap.dedent("""\
+    flippers:
+      - {name: front_left, body: left_front, pivot: [0.29, 0.27, 0.0], direction: forward, length: 0.25,
+         radius_pivot: 0.06, radius_tip: 0.035, width: 0.05, limits_deg: [-80, 80], start_deg: -30,
+         increment_deg: 2.0, mass: 1.0}
+      - {name: rear_right, body: right_rear, pivot: [-0.29, -0.27, 0.0], direction: backward, length: 0.25,
+         radius_pivot: 0.06, radius_tip: 0.035, width: 0.05, limits_deg: [-80, 80], start_deg: -30,
+         increment_deg: 2.0, mass: 1.0}
+    """)
+
+SIX_BOGIES_SCRIPT = """
+import json, sys
+import numpy as np
+from tracktrav.pipeline import assess, assess_many
+from tracktrav.robot.compiled import compile_robot
+from tracktrav.robot.loading import robot_from_yaml
+from tracktrav.terrain import generators as gen
+
+robot = robot_from_yaml(sys.stdin.read())
+out = {"n_bogie_vars": compile_robot(robot).n_bogie_vars, "plane": [], "rough": []}
+for slope_deg, yaw_deg in ((0.0, 0.0), (12.0, 0.0), (8.0, 180.0)):
+    terrain = gen.plane(3.0, 0.05, slope=np.radians(slope_deg))
+    a = assess(terrain, robot, 0.0, 0.0, np.radians(yaw_deg), method="quasistatic")
+    out["plane"].append([slope_deg, yaw_deg, a.z, a.roll, a.pitch, list(map(float, a.bogie_angles)), a.status])
+rough = gen.rough(3.0, 0.05, roughness=0.04, rng=5)
+rng = np.random.default_rng(2)
+states = np.column_stack([rng.uniform(-0.5, 0.5, 12), rng.uniform(-0.5, 0.5, 12), rng.uniform(-np.pi, np.pi, 12)])
+b = assess_many(rough, robot, states, method="quasistatic")
+for i in range(len(states)):
+    out["rough"].append([float(b.z[i]), float(b.roll[i]), float(b.pitch[i]), list(map(float, b.bogie_angles[i])),
+                         b.status[i]])
+a = assess(rough, robot, 0.1, -0.2, 0.7, method="quasistatic")
+out["single"] = [a.z, a.roll, a.pitch, a.status]
+print("RESULT " + json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_six_independent_bogies_under_boundscheck(tmp_path):
+    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"),
+               PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-c", SIX_BOGIES_SCRIPT], input=SIX_BOGIES_YAML, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert line, proc.stdout[-2000:]
+    out = json.loads(line[-1][len("RESULT "):])
+    assert out["n_bogie_vars"] == 6
+    for slope_deg, yaw_deg, z, roll, pitch, bogies, status in out["plane"]:
+        assert status == "rest"
+        slope = np.radians(slope_deg)
+        expected_pitch = -slope if yaw_deg == 0 else slope  # facing down the slope at 180 deg
+        assert pitch == pytest.approx(expected_pitch, abs=np.radians(0.05)), (slope_deg, yaw_deg)
+        assert roll == pytest.approx(0.0, abs=np.radians(0.05))
+        np.testing.assert_allclose(bogies, 0.0, atol=1e-3)
+        # every track bottom (0.06 m below the base frame) on the plane
+        assert z == pytest.approx(0.06 / np.cos(slope), abs=5e-4)
+    assert len(out["rough"]) == 12
+    for z, roll, pitch, bogies, status in out["rough"]:
+        assert status in ("rest", "not_converged", "tipped_over")
+        assert np.isfinite([z, roll, pitch, *bogies]).all()
+        assert np.all(np.abs(bogies) <= np.radians(15) + 1e-9)
+    assert np.isfinite(out["single"][:3]).all()
+
+
+# ----------------------------------------------------------------------- (c) the stepfield
+def inside_depth(robot, state, points) -> np.ndarray:
+    """How deep (m, > 0 inside, <= 0 outside) each world point lies inside the chassis box or a
+    track's stadium (its belt box and two wheel cylinders) at the state's pose."""
+    R = matrix_from_rpy(state.roll, state.pitch, state.yaw)
+    base = (points - np.array([state.x, state.y, state.z])) @ R  # R^T (p - T), row-wise
+    poses = body_poses(robot, state.bogie_angles, state.flipper_angles)
+    depth = np.full(len(points), -np.inf)
+    for prim in collision_primitives(robot):
+        if prim.kind == "hull":
+            continue  # flippers: part (a)
+        Rb, pb = poses[prim.body]
+        p = (base - pb) @ Rb - np.asarray(prim.pos)
+        if prim.kind == "box":
+            d = np.min(np.asarray(prim.size) - np.abs(p), axis=1)
+        else:  # cylinder, axis along y: size = (radius, half width)
+            r, hw = prim.size
+            d = np.minimum(r - np.hypot(p[:, 0], p[:, 2]), hw - np.abs(p[:, 1]))
+        depth = np.maximum(depth, d)
+    return depth
+
+
+@pytest.mark.slow
+def test_no_stepfield_vertex_inside_the_chassis_or_tracks(talos, shared_data):
+    path = shared_data / "nist" / "stepfield.dae"
+    if not path.is_file():
+        pytest.skip(f"NIST stepfield not found at {path}")
+    from tracktrav.terrain.io import import_terrain
+
+    terrain = import_terrain(path, 0.02, tile=(3, 3)).terrain  # as `terrain import --tile 3x3 -r 0.02`
+    x0, x1, y0, y1 = terrain.bounds
+    margin = talos.reach + 0.1
+    rng = np.random.default_rng(17)
+    states = np.column_stack([rng.uniform(x0 + margin, x1 - margin, 20), rng.uniform(y0 + margin, y1 - margin, 20),
+                              rng.uniform(-np.pi, np.pi, 20)])
+    batch = stable_states(terrain, talos, states, AssessOptions())
+    xs, ys = terrain.xy_grid()
+    vertices = np.column_stack([xs.ravel(), ys.ravel(), terrain.heights.ravel()])
+    checked = 0
+    worst = -np.inf
+    for i, (x, y, yaw) in enumerate(states):
+        if batch.status[i] not in ("rest", "not_converged", "tipped_over"):
+            continue
+        near = vertices[np.hypot(vertices[:, 0] - x, vertices[:, 1] - y) <= talos.reach]
+        near = near[np.isfinite(near[:, 2])]
+
+        class Pose:  # the fields `inside_depth` reads
+            pass
+
+        s = Pose()
+        s.x, s.y, s.yaw = x, y, yaw
+        s.z, s.roll, s.pitch = batch.z[i], batch.roll[i], batch.pitch[i]
+        s.bogie_angles, s.flipper_angles = batch.bogie_angles[i], batch.flipper_angles[i]
+        d = inside_depth(talos, s, near)
+        worst = max(worst, float(d.max()))
+        assert d.max() <= 1e-6, (f"state {i} (x={x:.3f}, y={y:.3f}, yaw={np.degrees(yaw):.1f} deg, "
+                                 f"{batch.status[i]}): a DEM vertex {d.max() * 1e3:.3f} mm inside the base")
+        checked += 1
+    assert checked >= 15, f"only {checked} of 20 states gave a pose: {batch.status}"
