@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, quote
 
 
 def check_finite_float(value, name: str) -> float:
@@ -14,9 +15,11 @@ def check_finite_float(value, name: str) -> float:
     try:
         out = float(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
+        raise InputError(f"{name} must be a number, got {quote(value)}") from None
+    except OverflowError:  # an int too big for a float
+        raise InputError(f"{name} must be a finite number, got {quote(value)}") from None
     if not math.isfinite(out):
-        raise InputError(f"{name} must be finite, got {value!r}")
+        raise InputError(f"{name} must be finite, got {quote(value)}")
     return out
 
 
@@ -24,7 +27,7 @@ def check_positive(value, name: str) -> float:
     """Return ``value`` as a float > 0 or raise `InputError`."""
     out = check_finite_float(value, name)
     if out <= 0:
-        raise InputError(f"{name} must be > 0, got {value!r}")
+        raise InputError(f"{name} must be > 0, got {quote(value)}")
     return out
 
 
@@ -32,7 +35,7 @@ def check_non_negative(value, name: str) -> float:
     """Return ``value`` as a float >= 0 or raise `InputError`."""
     out = check_finite_float(value, name)
     if out < 0:
-        raise InputError(f"{name} must be >= 0, got {value!r}")
+        raise InputError(f"{name} must be >= 0, got {quote(value)}")
     return out
 
 
@@ -47,3 +50,52 @@ def check_states(states, name: str = "states") -> np.ndarray:
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InputError(f"{name} must have shape (N, 3) of (x, y, yaw), got shape {arr.shape}")
     return arr
+
+
+def check_magnitude(value, name: str, limit: float, unit: str = "") -> float:
+    """Return ``value`` as a finite float with |value| <= ``limit`` or raise `InputError`.
+
+    Bigger numbers are never meaningful here (a 1e308 m coordinate) and overflow later arithmetic.
+    """
+    out = check_finite_float(value, name)
+    if abs(out) > limit:
+        raise InputError(f"{name} must be within +/-{limit:g}{unit}, got {quote(value)}")
+    return out
+
+
+def available_memory() -> int:
+    """Bytes of memory this process may still use: MemAvailable of /proc/meminfo, else the physical size."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 1 << 34  # 16 GiB when nothing can be asked
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes as ``1.5 GiB`` (binary units)."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n:.3g} EiB"
+
+
+def check_memory(nbytes: float, what: str, hint: str = "") -> None:
+    """Raise `InputError` when ``what`` needs more than the memory available (an estimate, bytes).
+
+    Called before allocating, so an impossible request ends in one line saying how much it would
+    need instead of a `MemoryError` (or the machine swapping) minutes later.
+    """
+    nbytes = float(nbytes)
+    available = available_memory()
+    if not math.isfinite(nbytes) or nbytes > available:
+        need = format_bytes(nbytes) if math.isfinite(nbytes) else "an unbounded amount"
+        raise InputError(f"{what} would need {need} of memory and {format_bytes(available)} is available"
+                         + (f": {hint}" if hint else ""))

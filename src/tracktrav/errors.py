@@ -45,3 +45,25 @@ def require(module: str, extra: str):
         return importlib.import_module(module)
     except ImportError as exc:
         raise MissingExtraError(module.split(".")[0], extra) from exc
+
+
+_QUOTE_LIMIT = 60
+
+
+def quote(value, limit: int = _QUOTE_LIMIT) -> str:
+    """``repr(value)`` bounded in time and length, for quoting a user's value in a message.
+
+    Nested containers are cut at a few levels and items (`reprlib`), so quoting a value built
+    from YAML aliases or a 10^6-digit number costs microseconds, and the text is cut at ``limit``
+    characters with ``...`` (one line: newlines are escaped by repr).
+    """
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 4, 4, 4, 4
+    r.maxstring, r.maxother, r.maxlong = limit, limit, 40
+    try:
+        text = r.repr(value)
+    except Exception:  # e.g. int -> str beyond Python's digit limit, or a broken __repr__
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[:limit - 3] + "..."

@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 import zipfile
 from pathlib import Path
 
@@ -118,8 +117,8 @@ class Checkpoint:
         """Write the finished rows (atomically: a temporary file, then a rename)."""
         meta = {"format": FORMAT, "fingerprint": fingerprint, "reasons": list(reasons)}
         arrays = {f"layer_{k}": v for k, v in layers.items()}
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "wb") as f:
+        from .._files import atomic_output
+
+        with atomic_output(self.path, "checkpoint") as tmp, open(tmp, "wb") as f:
             np.savez(f, meta=np.asarray(json.dumps(meta)), done=np.asarray(done, bool),
                      valid=np.asarray(valid, bool), reason_code=np.asarray(reason_code, np.int16), **arrays)
-        os.replace(tmp, self.path)

@@ -26,12 +26,17 @@ FORMAT = "tracktrav-costmap-1"
 
 def save_costmap(costmap, path) -> Path:
     """Write ``costmap`` to ``path`` by suffix: `.npz` or `.tif`/`.tiff` (needs rasterio, the io extra)."""
+    from .._files import atomic_output
+
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        write_npz(costmap, path)
+        with atomic_output(path, "cost map") as tmp:  # never overwrite the previous map in place
+            write_npz(costmap, tmp)
     elif suffix in (".tif", ".tiff"):
-        write_geotiff(costmap, path)
+        require("rasterio", "io")
+        with atomic_output(path, "cost map") as tmp:
+            write_geotiff(costmap, tmp)
     else:
         raise InputError(f"cannot write a cost map to {path}: unsupported format {suffix or '(none)'}; "
                          f"expected .npz or .tif")

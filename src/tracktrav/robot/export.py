@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from ..errors import InputError
+from .._files import write_text_atomic
+from ..errors import InputError, quote
 from ..transforms import quat_from_matrix
 from .geometry import Primitive, body_origin, collision_primitives, flipper_mount
 from .model import RobotModel, box_inertia
@@ -194,7 +195,7 @@ def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
             elif p.kind == "cylinder":
                 geo, rpy = f'<cylinder radius="{p.size[0]:.9g}" length="{2 * p.size[1]:.9g}"/>', "1.570796 0 0"
             else:
-                (mesh_dir / f"{p.name}.obj").write_text(_obj_text(p.vertices))
+                write_text_atomic(mesh_dir / f"{p.name}.obj", _obj_text(p.vertices), "mesh")
                 geo, rpy = f'<mesh filename="{mesh_prefix}/{p.name}.obj"/>', "0 0 0"
             shapes.append(f'  <collision name="{p.name}"><origin xyz="{_f(p.pos)}" rpy="{rpy}"/>'
                           f'<geometry>{geo}</geometry></collision>\n'
@@ -223,12 +224,26 @@ def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
 
 def export_robot(robot: RobotModel, fmt: str, path) -> Path:
     """Write ``robot`` as ``fmt`` (``mjcf`` or ``urdf``) to ``path``; returns the path written."""
-    path = Path(path)
+    from .._files import check_output_path
+
+    if fmt not in ("mjcf", "urdf"):
+        raise InputError(f"unknown export format {quote(fmt)}; expected 'mjcf' or 'urdf'")
+    path = check_output_path(path, "export")
     if fmt == "mjcf":
-        path.write_text(to_mjcf(robot))
-    elif fmt == "urdf":
-        mesh_dir = path.parent / f"{path.stem}_meshes"
-        path.write_text(to_urdf(robot, mesh_dir, mesh_dir.name))
+        text = to_mjcf(robot)
     else:
-        raise InputError(f"unknown export format {fmt!r}; expected 'mjcf' or 'urdf'")
+        mesh_dir = path.parent / f"{path.stem}_meshes"
+        text = to_urdf(robot, mesh_dir, mesh_dir.name)
+    check_xml(text, f"{fmt.upper()} of robot {robot.name}")
+    write_text_atomic(path, text, "export")
     return path
+
+
+def check_xml(text: str, what: str) -> None:
+    """Raise `InputError` unless ``text`` parses as XML (a robot name that breaks it is a bug to report)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise InputError(f"{what} is not well-formed XML ({exc}); check the names in the robot file") from None

@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import math
+import re
 from importlib import resources
 from pathlib import Path
 
-import yaml
-
-from ..errors import InputError
+from .._yaml import load_yaml
+from ..errors import InputError, quote
 from .model import Bogie, Chassis, CostWeights, Flipper, RobotModel, Track, box_inertia
 
 _MISSING = object()
+
+# Names become XML attributes (MJCF, URDF) and joint names: letters, digits, '_', '.', '-' only
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
+# No robot part is a kilometre long or a thousand tonnes: bigger numbers are typos or attacks
+# that would overflow the solvers (|v| <= 1e6 in the file's units)
+MAX_MAGNITUDE = 1e6
+# Algorithm 2 steps each flipper by its increment: at most this many steps over its range
+MAX_FLIPPER_STEPS = 10_000
+MIN_INCREMENT_DEG = 0.01
 
 
 def preset_names() -> list[str]:
@@ -30,18 +39,20 @@ def load_robot(name_or_path) -> RobotModel:
     if path.suffix.lower() not in (".yaml", ".yml"):
         raise InputError(f"unknown robot {text!r}: give a preset name ({', '.join(preset_names())}) "
                          "or a path to a .yaml robot file")
+    if path.is_dir():
+        raise InputError(f"robot file {path} is a folder, not a .yaml file")
     if not path.is_file():
         raise InputError(f"robot file {path} does not exist")
-    return robot_from_yaml(path.read_text(), source=str(path))
-
-
-def robot_from_yaml(text: str, source: str = "<string>") -> RobotModel:
-    """Parse and validate a robot YAML document."""
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"robot file {source} is not valid YAML: {str(exc).splitlines()[0]}") from None
-    return robot_from_dict(data, source=source)
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"robot file {path} cannot be read ({exc.strerror or type(exc).__name__})") from None
+    return robot_from_yaml(data, source=str(path))
+
+
+def robot_from_yaml(text, source: str = "<string>") -> RobotModel:
+    """Parse and validate a robot YAML document (str, or UTF-8 bytes); aliases are refused."""
+    return robot_from_dict(load_yaml(text, f"robot file {source}"), source=source)
 
 
 class _Reader:
@@ -55,7 +66,7 @@ class _Reader:
         self.data = data
 
     def fail(self, field, expected, got):
-        raise InputError(f"robot file {self.source}: field '{field}' must be {expected}, got {got!r}")
+        raise InputError(f"robot file {self.source}: field '{field}' must be {expected}, got {quote(got)}")
 
     def _name(self, key):
         return f"{self.path}.{key}" if self.path else key
@@ -68,8 +79,8 @@ class _Reader:
 
     def number(self, key, default=_MISSING, *, minimum=None, strict_min=False):
         value = self._raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.fail(self._name(key), "a finite number", value)
+        if not _is_number(value):
+            self.fail(self._name(key), f"a finite number of magnitude <= {MAX_MAGNITUDE:g}", value)
         if minimum is not None and (value <= minimum if strict_min else value < minimum):
             self.fail(self._name(key), f"{'>' if strict_min else '>='} {minimum}", value)
         return float(value)
@@ -79,10 +90,9 @@ class _Reader:
 
     def vector(self, key, n, default=_MISSING):
         value = self._raw(key, default)
-        ok = isinstance(value, (list, tuple)) and len(value) == n and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        ok = isinstance(value, (list, tuple)) and len(value) == n and all(_is_number(v) for v in value)
         if not ok:
-            self.fail(self._name(key), f"a list of {n} finite numbers", value)
+            self.fail(self._name(key), f"a list of {n} finite numbers of magnitude <= {MAX_MAGNITUDE:g}", value)
         return tuple(float(v) for v in value)
 
     def limits_deg(self, key):
@@ -97,6 +107,13 @@ class _Reader:
             self.fail(self._name(key), "a non-empty string", value)
         return value
 
+    def identifier(self, key, default=_MISSING):
+        value = self.text(key, default)
+        if not _NAME.fullmatch(value):
+            self.fail(self._name(key), "a name of 1-64 letters, digits, '_', '.' or '-' (it becomes an XML "
+                      "attribute)", value)
+        return value
+
     def child(self, key, default=_MISSING):
         return _Reader(self._raw(key, default), self._name(key), self.source)
 
@@ -107,10 +124,26 @@ class _Reader:
         return [_Reader(v, f"{self._name(key)}[{i}]", self.source) for i, v in enumerate(value)]
 
 
+def _is_number(value) -> bool:
+    """A finite int or float (not bool) with |value| <= `MAX_MAGNITUDE` (huge ints do not overflow)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    if isinstance(value, int):
+        return abs(value) <= MAX_MAGNITUDE
+    return math.isfinite(value) and abs(value) <= MAX_MAGNITUDE
+
+
+def _increment_deg(f: "_Reader", limits) -> float:
+    """The flipper's ``increment_deg``, large enough that Algorithm 2 ends in `MAX_FLIPPER_STEPS`."""
+    span = math.degrees(limits[1] - limits[0])
+    smallest = max(MIN_INCREMENT_DEG, span / MAX_FLIPPER_STEPS)
+    return f.number("increment_deg", minimum=smallest)
+
+
 def robot_from_dict(data, source: str = "<dict>") -> RobotModel:
     """Validate a robot description (the parsed YAML) and build a `RobotModel`."""
     top = _Reader(data, "", source)
-    name = top.text("name")
+    name = top.identifier("name")
 
     c = top.child("chassis")
     size = c.vector("size", 3)
@@ -133,7 +166,7 @@ def robot_from_dict(data, source: str = "<dict>") -> RobotModel:
             bogie = Bogie(b.vector("pivot", 3), b.limits_deg("limits_deg"),
                           b.number("stiffness", 0.0, minimum=0.0), b.number("damping", 0.0, minimum=0.0))
         tracks.append(Track(
-            name=t.text("name"), length=t.positive("length"), wheel_radius=t.positive("wheel_radius"),
+            name=t.identifier("name"), length=t.positive("length"), wheel_radius=t.positive("wheel_radius"),
             width=t.positive("width"), lateral_offset=t.number("lateral_offset"), mass=t.positive("mass"),
             x_offset=t.number("x_offset", 0.0), axle_height=t.number("axle_height", 0.0), bogie=bogie))
     if not tracks:
@@ -142,7 +175,7 @@ def robot_from_dict(data, source: str = "<dict>") -> RobotModel:
     body_names = {"chassis"} | {t.name for t in tracks}
     flippers = []
     for f in top.items("flippers"):
-        fname = f.text("name")
+        fname = f.identifier("name")
         body = f.text("body", "chassis")
         if body not in body_names:
             f.fail(f"{f.path}.body", f"one of {sorted(body_names)}", body)
@@ -161,7 +194,7 @@ def robot_from_dict(data, source: str = "<dict>") -> RobotModel:
         flippers.append(Flipper(
             name=fname, body=body, pivot=f.vector("pivot", 3), direction=1 if direction == "forward" else -1,
             length=length, radius_pivot=r_pivot, radius_tip=r_tip, width=f.positive("width"),
-            limits=limits, start=start, increment=math.radians(f.positive("increment_deg")),
+            limits=limits, start=start, increment=math.radians(_increment_deg(f, limits)),
             mass=f.positive("mass")))
 
     names = [t.name for t in tracks] + [f.name for f in flippers]

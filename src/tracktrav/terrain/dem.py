@@ -12,7 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import check_finite_float, check_positive
-from ..errors import InputError
+from ..errors import InputError, quote
+
+# Bounds beyond which no real terrain lies and later arithmetic (squares, sums) overflows
+MAX_HEIGHT = 1e5  # m; Earth's relief is within 1.1e4 m
+MAX_COORDINATE = 1e9  # m; UTM northings are < 1e7 m
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-4, 1e4  # m per cell
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,17 +39,30 @@ class Terrain:
     origin: np.ndarray
 
     def __post_init__(self):
-        heights = np.asarray(self.heights, dtype=np.float64)
+        raw = self.heights if isinstance(self.heights, np.ndarray) else np.asarray(self.heights)
+        if raw.dtype.kind not in "biuf":  # complex would lose its imaginary part, text would be parsed
+            raise InputError(f"terrain heights must be real numbers (float or int), got dtype {raw.dtype}")
+        heights = np.asarray(raw, dtype=np.float64)
         if heights.ndim != 2 or min(heights.shape) < 2:
             raise InputError(f"terrain heights must be a 2D array of at least 2 x 2 cells, got shape {heights.shape}")
         if not np.isfinite(heights).any():
             raise InputError("terrain heights are all NaN (unknown): a DEM needs at least some known cells")
         if np.isinf(heights).any():
             raise InputError("terrain heights contain +/-inf: use NaN for unknown cells")
+        if np.nanmax(np.abs(heights)) > MAX_HEIGHT:
+            raise InputError(f"terrain heights must lie within +/-{MAX_HEIGHT:g} m, got "
+                             f"{np.nanmax(np.abs(heights)):.6g} m: check the units or the file")
         resolution = check_positive(self.resolution, "terrain resolution")
-        origin = np.asarray(self.origin, dtype=np.float64).reshape(-1)
-        if origin.shape != (2,) or not np.isfinite(origin).all():
-            raise InputError(f"terrain origin must be two finite numbers (x, y), got {self.origin!r}")
+        if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+            raise InputError(f"terrain resolution must lie in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m per cell, "
+                             f"got {resolution:.6g}")
+        try:
+            origin = np.asarray(self.origin, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            origin = np.full(1, np.nan)
+        if origin.shape != (2,) or not np.isfinite(origin).all() or np.abs(origin).max() > MAX_COORDINATE:
+            raise InputError(f"terrain origin must be two finite numbers (x, y) within +/-{MAX_COORDINATE:g} m, "
+                             f"got {quote(self.origin)}")
         heights = np.ascontiguousarray(heights)
         heights.setflags(write=False)
         origin.setflags(write=False)
@@ -92,8 +110,9 @@ class Terrain:
 
     # ------------------------------------------------------------------ queries
     def _cell_coords(self, x, y):
-        fx = (np.asarray(x, dtype=float) - self.origin[0]) / self.resolution
-        fy = (np.asarray(y, dtype=float) - self.origin[1]) / self.resolution
+        with np.errstate(over="ignore", invalid="ignore"):  # far-off points become inf and are refused
+            fx = (np.asarray(x, dtype=float) - self.origin[0]) / self.resolution
+            fy = (np.asarray(y, dtype=float) - self.origin[1]) / self.resolution
         return fx, fy
 
     def height_at(self, x, y) -> np.ndarray:
@@ -161,6 +180,8 @@ class Terrain:
         half = check_positive(half_size, "half_size")
         rows, cols = self.shape
         fx, fy = self._cell_coords(x, y)
+        if not (np.isfinite(fx) and np.isfinite(fy)):
+            raise InputError(f"point (x={x:.6g}, y={y:.6g}) is too far from the terrain to be used")
         j0 = int(np.clip(np.ceil(fx - half / self.resolution), 0, cols - 1))
         j1 = int(np.clip(np.floor(fx + half / self.resolution), j0, cols - 1))
         i0 = int(np.clip(np.ceil(fy - half / self.resolution), 0, rows - 1))
@@ -177,16 +198,16 @@ class Terrain:
         half = int(np.ceil(check_positive(half_size, "half_size") / self.resolution))
         n = 2 * half + 1
         fx, fy = self._cell_coords(x, y)
-        jc, ic = int(np.rint(fx)), int(np.rint(fy))
+        jc, ic = float(np.rint(fx)), float(np.rint(fy))  # compared as floats: x = 1e308 must not overflow int
         rows, cols = self.shape
-        if jc - half < 0 or ic - half < 0 or jc + half >= cols or ic + half >= rows:
+        if not (half <= jc < cols - half and half <= ic < rows - half):
             x_min, x_max, y_min, y_max = self.bounds
             raise InputError(
-                f"pose (x={x:.3f}, y={y:.3f}) is too near the terrain edge or outside it: the robot needs "
+                f"pose (x={x:.6g}, y={y:.6g}) is too near the terrain edge or outside it: the robot needs "
                 f"{half * self.resolution:.2f} m of terrain around it, so x must lie in "
                 f"[{x_min + half * self.resolution:.2f}, {x_max - half * self.resolution:.2f}] and y in "
                 f"[{y_min + half * self.resolution:.2f}, {y_max - half * self.resolution:.2f}]")
-        return ic - half, jc - half, n
+        return int(ic) - half, int(jc) - half, n
 
     # ------------------------------------------------------------------ files
     @classmethod

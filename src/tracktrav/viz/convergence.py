@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import save_figure
 from ..errors import InputError, require
 from ..options import AssessOptions
 
@@ -56,5 +57,5 @@ def convergence_png(assessment, path, options: AssessOptions | None = None, *, t
     axes[0].set_title(title or f"Algorithm 1 at s_path ({assessment.x_path:.2f} m, {assessment.y_path:.2f} m, "
                       f"{np.degrees(assessment.yaw_path):.0f} deg)\n{status}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     return path

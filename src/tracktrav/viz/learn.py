@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._files import save_figure
 from ..errors import require
 from ..learn.regression import SPREAD_Z, MobilityModel, complexity, tipped_rows
 
@@ -65,6 +66,6 @@ def plot_mobility(columns: dict, model: MobilityModel, path=None, *, targets=("G
                  "the 99.5th percentile)", fontsize=9)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
         plt.close(fig)
     return fig

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import save_figure
 from ..errors import InputError, require
 from ..maps.scoring import combined_cost
 
@@ -156,7 +157,7 @@ def costmap_png(costmap, name: str, path, *, terrain=None, yaw_index: int | None
     ax.set_aspect("equal")
     ax.set_title(title or f"{costmap.robot}, {costmap.method}, {costmap.n_yaw} yaws; dark grey: no valid state",
                  fontsize=9)
-    fig.savefig(path)
+    save_figure(fig, path)
     return Path(path)
 
 
@@ -229,5 +230,5 @@ def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"{fan.robot}, {fan.method}: {fan.n_arcs} arcs, labels = rank (1 best), "
                  f"x = invalid", fontsize=9)
-    fig.savefig(path)
+    save_figure(fig, path)
     return Path(path)

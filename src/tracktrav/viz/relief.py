@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import save_figure
 from ..errors import InputError, require
 from ..terrain.dem import Terrain
 
@@ -94,5 +95,5 @@ def save_relief_png(terrain: Terrain, path, *, title: str | None = None, dpi: in
     ax.set_title(title or f"{terrain.shape[0]} x {terrain.shape[1]} cells at {terrain.resolution:g} m"
                  + (f", {unknown:.0%} unknown (grey)" if unknown else ""), fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     return path

@@ -224,9 +224,10 @@ def save_png(image: np.ndarray, path) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise InputError(f"picture {path} must be a .png file")
-    if not path.parent.exists():
-        raise InputError(f"output folder {path.parent} does not exist")
-    Image.fromarray(image).save(path)
+    from .._files import atomic_output
+
+    with atomic_output(path, "picture") as tmp:
+        Image.fromarray(image).save(tmp)
     return path
 
 

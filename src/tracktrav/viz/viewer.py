@@ -182,8 +182,11 @@ def scene_html(terrain, robot, assessment, path, *, costmap=None, layer: str = "
     is the ``.html`` file to write. Returns ``path`` as a `Path`.
     """
     fig = scene_figure(terrain, robot, assessment, costmap=costmap, layer=layer, yaw_index=yaw_index, title=title)
+    from .._files import atomic_output
+
     path = Path(path)
-    fig.write_html(path, include_plotlyjs=True, full_html=True, config={"displaylogo": False},
+    with atomic_output(path, "view") as tmp:
+        fig.write_html(tmp, include_plotlyjs=True, full_html=True, config={"displaylogo": False},
                    default_width="100%", default_height="100vh",
                    post_script="document.body.style.margin = '0';")
     return path

@@ -103,20 +103,25 @@ def save_terrain(terrain: Terrain, path, *, layers: dict | None = None) -> None:
     ``layers`` (for example ``DemLayers.layers()``: counts, filled) are stored beside the heights:
     as extra keys in `.npz`, as named extra bands in GeoTIFF; a PNG keeps the heights only.
     """
+    from ..._files import atomic_output
+
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        write_npz(terrain, path, **(layers or {}))
+        with atomic_output(path, "terrain file") as tmp:
+            write_npz(terrain, tmp, **(layers or {}))
         return
     if suffix in (".tif", ".tiff"):
         from .geotiff import write_geotiff
 
-        write_geotiff(path, terrain, layers=layers)
+        with atomic_output(path, "terrain file") as tmp:
+            write_geotiff(tmp, terrain, layers=layers)
         return
     if suffix == ".png":
         from .image import write_heightmap
 
-        write_heightmap(path, terrain)
+        with atomic_output(path, "terrain file") as tmp:
+            write_heightmap(tmp, terrain)
         return
     raise InputError(f"cannot write terrain to {path}: unsupported format {suffix or '(none)'}; expected one of "
                      f"{' '.join(DEM_SUFFIXES)}")

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
+from ..._checks import check_memory
 from ...errors import InputError
 from ..dem import Terrain
 
@@ -22,13 +24,25 @@ def read_npz(path: Path) -> Terrain:
                 raise InputError(
                     f"{path} is not a tracktrav DEM: missing key(s) {', '.join(missing)}; "
                     f"expected keys {', '.join(REQUIRED_KEYS)} (found {', '.join(data.files) or 'none'})")
+            for key in REQUIRED_KEYS:  # size and type from the headers, before reading any array
+                _check_header(path, data.zip, key)
             heights = np.asarray(data["heights"])
             resolution = np.asarray(data["resolution"])
             origin = np.asarray(data["origin"])
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError, zlib.error) as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(f"{path} is not a readable .npz DEM ({exc})") from None
+        # numpy's message for a non-array member advises allow_pickle=True: never do that here
+        if not zipfile.is_zipfile(path):
+            reason = "not an .npz (zip) archive: damaged, or another format"
+        elif "pickle" in str(exc):
+            reason = "a member is not a plain numeric array"
+        else:
+            reason = str(exc).splitlines()[0][:100] if str(exc) else type(exc).__name__
+        raise InputError(f"{path} is not a readable .npz DEM ({reason})") from None
+    for key, arr in (("heights", heights), ("resolution", resolution), ("origin", origin)):
+        if arr.dtype.kind not in "biuf":
+            raise InputError(f"{path}: '{key}' must be numbers (float or int), got dtype {arr.dtype}")
     if heights.ndim != 2:
         raise InputError(f"{path}: 'heights' must be 2D (rows, cols), got shape {heights.shape}")
     if resolution.size != 1:
@@ -39,6 +53,23 @@ def read_npz(path: Path) -> Terrain:
         return Terrain(heights.astype(np.float64), float(resolution.reshape(())), origin.astype(np.float64))
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
+
+
+def _check_header(path, archive: zipfile.ZipFile, key: str) -> None:
+    """Refuse member ``key`` when its `.npy` header is not a plain numeric array or needs more
+    memory than is available (a header may claim 200,000 x 200,000 cells)."""
+    with archive.open(f"{key}.npy") as member:
+        version = np.lib.format.read_magic(member)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+        else:
+            shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+    if dtype.kind not in "biuf" or dtype.hasobject:
+        raise InputError(f"{path}: '{key}' must be numbers (float or int), got dtype {dtype}")
+    cells = float(np.prod([float(n) for n in shape])) if shape else 1.0
+    # the array as stored, then as float64, then the checks' temporaries
+    check_memory(cells * (dtype.itemsize + 8 * 3), f"reading '{key}' of {path} ({' x '.join(map(str, shape))})",
+                 "is the file damaged, or is it a DEM for a bigger machine?")
 
 
 def write_npz(terrain: Terrain, path: Path, **extra_layers: np.ndarray) -> None:

@@ -75,19 +75,18 @@ def load_points(path, *, drop_no_return: bool = True) -> np.ndarray:
 
 def save_points(path, points, *, binary: bool = True) -> None:
     """Write points of shape (N, 3), metres, by suffix (see `CLOUD_SUFFIXES`)."""
+    from ..._files import atomic_output
+
     path = Path(path)
     suffix = path.suffix.lower()
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    if suffix == ".pcd":
-        write_pcd(path, pts, binary=binary)
-    elif suffix == ".ply":
-        write_ply(path, pts, binary=binary)
-    elif suffix in (".las", ".laz"):
-        write_las(path, pts)
-    elif suffix == ".npz":
-        write_npz_cloud(path, pts)
-    elif suffix in (".xyz", ".txt", ".csv", ".pts"):
-        write_text_points(path, pts)
-    else:
+    writers = {".pcd": lambda p: write_pcd(p, pts, binary=binary), ".ply": lambda p: write_ply(p, pts, binary=binary),
+               ".las": lambda p: write_las(p, pts), ".laz": lambda p: write_las(p, pts),
+               ".npz": lambda p: write_npz_cloud(p, pts)}
+    for text_suffix in (".xyz", ".txt", ".csv", ".pts"):
+        writers[text_suffix] = lambda p: write_text_points(p, pts)
+    if suffix not in writers:
         raise InputError(f"cannot write a point cloud to {path}: unknown format {suffix or '(none)'}; expected one "
                          f"of {' '.join(CLOUD_SUFFIXES)}")
+    with atomic_output(path, "point cloud file") as tmp:
+        writers[suffix](tmp)
