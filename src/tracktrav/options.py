@@ -4,7 +4,29 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
-from .errors import InputError
+import math
+
+from .errors import InputError, quote
+
+# Every option is bounded: past these the simulator is unstable (a 1 s step sends the robot through
+# the terrain), the loops they drive do not end in reasonable time, or the memory they set explodes.
+MAX_STEPS = 100_000
+_RANGES = {
+    "timestep": (1e-4, 0.03),
+    "linear_tolerance": (1e-6, 1.0),
+    "angular_tolerance": (1e-6, 1.0),
+    "friction": (1e-3, 100.0),
+    "drop_height": (0.0, 1.0),
+    "patch_margin": (1e-3, 5.0),
+    "clearance_spacing": (1e-3, 1.0),
+    "flipper_tolerance": (1e-6, 0.5),
+}
+_WHY = {
+    "timestep": "s; the paper uses 0.015; a step of 1.0 let the robot fall through the terrain unnoticed",
+    "linear_tolerance": "m/s", "angular_tolerance": "rad/s", "friction": "Coulomb coefficient",
+    "drop_height": "m", "patch_margin": "m", "clearance_spacing": "m; smaller multiplies the samples of G",
+    "flipper_tolerance": "rad; the bisection of Algorithm 2 stops there",
+}
 
 
 @dataclass(frozen=True)
@@ -52,17 +74,18 @@ class AssessOptions:
     weights: tuple[float, float, float] | None = None
 
     def __post_init__(self):
-        for name in ("timestep", "linear_tolerance", "angular_tolerance", "friction", "patch_margin",
-                     "clearance_spacing"):
+        for name, (low, high) in _RANGES.items():
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not value > 0:
-                raise InputError(f"option {name} must be a number > 0, got {value!r}")
-        for name in ("rest_steps", "max_steps"):
+            if name == "flipper_tolerance" and value is None:
+                continue
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            if not ok or not low <= value <= high:
+                raise InputError(f"option {name} must be a number in [{low:g}, {high:g}] ({_WHY[name]}), "
+                                 f"got {quote(value)}")
+        for name, high in (("rest_steps", 1_000), ("max_steps", MAX_STEPS)):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise InputError(f"option {name} must be an integer >= 1, got {value!r}")
-        if self.drop_height < 0:
-            raise InputError(f"option drop_height must be >= 0, got {self.drop_height!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= high:
+                raise InputError(f"option {name} must be an integer in [1, {high}], got {quote(value)}")
         if self.weights is not None and (len(self.weights) != 3 or min(self.weights) < 0 or sum(self.weights) <= 0):
             raise InputError(f"option weights must be three numbers >= 0 with a positive sum, got {self.weights!r}")
 

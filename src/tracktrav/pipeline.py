@@ -113,8 +113,9 @@ def _physics_chunk(args):
     for i, (x, y, yaw) in zip(indices, states):
         try:
             out.append((i, _assess_physics(terrain, robot, float(x), float(y), float(yaw), options)))
-        except TracktravError as exc:
-            out.append((i, str(exc)))
+        except Exception as exc:  # noqa: BLE001 - one state's failure (e.g. OverflowError) must not end the batch
+            reason = str(exc).splitlines()[0] if str(exc) else ""
+            out.append((i, reason if isinstance(exc, TracktravError) else f"{type(exc).__name__}: {reason}"[:300]))
     return out
 
 

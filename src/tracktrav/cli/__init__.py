@@ -36,6 +36,10 @@ def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
     args = [a for a in args if a != "--debug"]
+    from .._procs import kill_forked_children_with_parent, terminate_on_sigterm
+
+    kill_forked_children_with_parent()  # the physics pool's workers die with this process
+    terminate_on_sigterm()
     try:
         # without standalone mode the CLI library returns (not raises) the status of an Exit,
         # e.g. 130 for Ctrl-C

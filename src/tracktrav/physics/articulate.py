@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ..errors import InputError
 from .scene import Scene
 
 
@@ -64,6 +65,7 @@ def _lower_flippers(scene: Scene, robot, tolerance: float | None) -> Articulatio
     angles = np.array([f.start for f in robot.flippers])
     step = np.array([f.increment for f in robot.flippers])
     upper = np.array([f.limits[1] for f in robot.flippers])
+    _check_step_count(robot, angles, step, upper)
     stopped = np.zeros(n, dtype=bool)
     in_contact = np.zeros(n, dtype=bool)
     at_limit = np.zeros(n, dtype=bool)
@@ -100,3 +102,17 @@ def _lower_flippers(scene: Scene, robot, tolerance: float | None) -> Articulatio
         angles = np.where(in_contact & np.isfinite(free_below), hi, angles)
     history.append(angles)
     return ArticulationResult(angles, in_contact, at_limit, iterations, np.array(history))
+
+
+def _check_step_count(robot, angles, step, upper) -> None:
+    """Refuse increments that would make Algorithm 2 loop (near) forever (a model built in code
+    bypasses the robot file's check)."""
+    from ..robot.loading import MAX_FLIPPER_STEPS
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        count = np.where(step > 0, np.ceil((upper - angles) / step), np.inf)
+    bad = np.nonzero(~(count <= MAX_FLIPPER_STEPS))[0]
+    if len(bad):
+        f = robot.flippers[int(bad[0])]
+        raise InputError(f"flipper {f.name}: increment {np.degrees(f.increment):.3g} deg needs more than "
+                         f"{MAX_FLIPPER_STEPS} steps over its range: use a larger increment_deg")
