@@ -10,6 +10,8 @@ from pathlib import Path
 
 import typer
 
+from ._state import check_coordinate, check_yaw_deg
+
 
 def _console():
     from rich.console import Console
@@ -83,9 +85,9 @@ def register(app: typer.Typer) -> None:
     def predict_command(
         terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
         model_file: Path = typer.Option(..., "--model", help="model.json written by `tracktrav learn`"),
-        x: float = typer.Option(..., "--x", help="x of the state, m (world)"),
-        y: float = typer.Option(..., "--y", help="y of the state, m (world)"),
-        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the state, degrees"),
+        x: float = typer.Option(..., "--x", help="x of the state, m (world)", callback=check_coordinate),
+        y: float = typer.Option(..., "--y", help="y of the state, m (world)", callback=check_coordinate),
+        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the state, degrees", callback=check_yaw_deg),
         robot: str = typer.Option(None, "--robot", help="check the model was trained for this robot"),
         as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
     ):

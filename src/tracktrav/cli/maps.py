@@ -11,6 +11,7 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError, MissingExtraError
+from ._state import check_coordinate, check_yaw_deg
 
 
 def _load(terrain_path: Path, robot: str):
@@ -93,9 +94,9 @@ def _fmt(v, digits=3) -> str:
 def arcs_command(
     terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format tracktrav reads)"),
     robot: str = typer.Option(..., "--robot", help="preset name or robot .yaml file"),
-    x: float = typer.Option(..., "--x", help="start x, m"),
-    y: float = typer.Option(..., "--y", help="start y, m"),
-    yaw_deg: float = typer.Option(..., "--yaw", help="start heading, degrees"),
+    x: float = typer.Option(..., "--x", help="start x, m", callback=check_coordinate),
+    y: float = typer.Option(..., "--y", help="start y, m", callback=check_coordinate),
+    yaw_deg: float = typer.Option(..., "--yaw", help="start heading, degrees", callback=check_yaw_deg),
     arcs: int = typer.Option(9, "--arcs", help="number of arcs"),
     length: float = typer.Option(2.0, help="arc length, m"),
     curvature: tuple[float, float] = typer.Option((-1.0, 1.0), help="curvature range KMIN KMAX, 1/m "

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import check_finite_float, check_positive
+from .._checks import check_finite_float, check_memory, check_positive
 from ..errors import InputError
 from ..options import AssessOptions
 from ..robot.model import RobotModel
@@ -33,10 +33,19 @@ from . import _batch
 from .grid import check_count, check_method, margin_cells
 from .scoring import CostScales, check_cost_scales, combined_cost
 
+# Caps on the user's counts (each state is one assessment: a planner's fan has tens of arcs)
+MAX_ARCS = 10_000
+MAX_ARC_STATES = 100_000
+# a `BatchAssessment` row is about 230 bytes with four flippers (measured); the fan's own arrays,
+# the poses and the solver's scratch multiply it
+BYTES_PER_STATE = 2048
+
 
 def arc_curvatures(n_arcs, curvature) -> np.ndarray:
     """``np.linspace(kmin, kmax, n_arcs)`` (the middle of [kmin, kmax] for one arc), 1/m."""
     n = check_count(n_arcs, "number of arcs")
+    if n > MAX_ARCS:
+        raise InputError(f"number of arcs must be at most {MAX_ARCS}, got {n}")
     try:
         kmin, kmax = curvature
     except (TypeError, ValueError):
@@ -54,7 +63,11 @@ def arc_lengths(length, step) -> np.ndarray:
     """The sample arc lengths ``length * (1..m) / m`` with m = ceil(length / step), metres."""
     length = check_positive(length, "arc length")
     step = check_positive(step, "arc step")
-    m = max(1, math.ceil(length / step - 1e-9))
+    samples = length / step
+    if not samples <= MAX_ARC_STATES:
+        raise InputError(f"arc step {step:g} m on a {length:g} m arc gives {samples:.3g} states per arc; at most "
+                         f"{MAX_ARC_STATES} are allowed: use a larger --step")
+    m = max(1, math.ceil(samples - 1e-9))
     return length * np.arange(1, m + 1) / m
 
 
@@ -254,6 +267,8 @@ def candidate_arcs(terrain: Terrain, robot: RobotModel, x, y, yaw, *, arcs=9, le
     start = np.array([check_finite_float(x, "x"), check_finite_float(y, "y"), check_finite_float(yaw, "yaw")])
     curvatures = arc_curvatures(arcs, curvature)
     s = arc_lengths(length, step)
+    check_memory(len(curvatures) * len(s) * BYTES_PER_STATE, f"{len(curvatures)} arcs x {len(s)} states",
+                 "use fewer --arcs or a larger --step")
     method = check_method(method)
     options = AssessOptions() if options is None else options
     if not isinstance(options, AssessOptions):

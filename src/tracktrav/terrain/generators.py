@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from .._checks import check_finite_float, check_non_negative, check_positive
+from .._checks import check_finite_float, check_memory, check_non_negative, check_positive
 from ..errors import InputError
 from .dem import Terrain
 from .features import fit_plane
@@ -22,6 +22,10 @@ def _grid(size, resolution):
     resolution = check_positive(resolution, "resolution")
     sx, sy = (size, size) if np.ndim(size) == 0 else tuple(size)
     sx, sy = check_positive(sx, "size_x"), check_positive(sy, "size_y")
+    # the grid, its coordinates and the generators' temporaries: about 8 float64 arrays of this size
+    cells = (sx / resolution + 1) * (sy / resolution + 1)
+    check_memory(cells * 8 * 8, f"a {sx:g} x {sy:g} m terrain at {resolution:g} m ({cells:.3g} cells)",
+                 "use a smaller --size or a coarser --resolution")
     cols, rows = int(round(sx / resolution)) + 1, int(round(sy / resolution)) + 1
     if rows < 2 or cols < 2:
         raise InputError(f"size {size!r} m at resolution {resolution} m gives fewer than 2 x 2 cells")
