@@ -43,6 +43,8 @@ def register(app: typer.Typer) -> None:
         data_format: str = typer.Option("parquet", "--format", help="parquet or csv"),
         chunk: int = typer.Option(100, "--chunk", help="samples per written chunk"),
         figure: bool = typer.Option(True, "--figure/--no-figure", help="write fig9.png (needs the viz extra)"),
+        repair: bool = typer.Option(False, "--repair", help="move unreadable chunks into damaged/ and recompute "
+                                    "their rows"),
     ):
         """Learn the robot's mobility: assess it on random patches, regress G, O, A and flipper angles."""
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -65,7 +67,7 @@ def register(app: typer.Typer) -> None:
 
             result = learn(model, output, samples, method=method, engine=engine, address=address, workers=workers,
                            seed=seed, sampler=sampler, ranges=ranges, resolution=resolution, format=data_format,
-                           chunk_size=chunk, figure=figure, progress=progress)
+                           chunk_size=chunk, figure=figure, repair=repair, progress=progress)
         s = result.stats
         rate = (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s; after the first chunk's warm-up of "
                 f"{s.first_chunk_seconds:.1f} s: {s.steady_samples_per_s:.1f} samples/s") if s.written else ""

@@ -11,10 +11,16 @@ an interruption loses at most the chunks in flight. Reopening the folder with th
 resumes (`DatasetFolder.done` says which sample indices are already there); another robot, seed,
 method, sampler, range or format is refused with a one-line error and nothing is touched.
 Formats are open (Parquet through pyarrow, the ``learn`` extra, or CSV); nothing is pickled.
+
+A chunk that cannot be read (truncated by a full disk, emptied, without its ``index`` column) is
+named in a one-line error; ``repair=True`` (``learn --repair``) moves such chunks into
+``damaged/`` and their rows are recomputed. One writer at a time: `dataset_lock` holds the file
+``.lock`` (the writer's pid) while a run writes, and a second writer is refused in one line.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -126,9 +132,68 @@ def _jsonable(value):
 
 
 def _write_json_atomic(path: Path, data) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
+    from .._files import write_text_atomic
+
+    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=False) + "\n", "JSON file")
+
+
+LOCK = ".lock"
+DAMAGED = "damaged"
+
+
+class DamagedChunkError(InputError):
+    """A chunk file of the dataset cannot be read; the message names it and the way out."""
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def dataset_lock(path):
+    """Hold ``path/.lock`` while writing into the dataset folder ``path`` (created if missing).
+
+    Raises
+    ------
+    InputError
+        Another live process holds the lock. A lock left by a dead process is taken over.
+    """
+    path = Path(path)
+    created = not path.exists()
+    path.mkdir(parents=True, exist_ok=True)
+    lock = path / LOCK
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            try:
+                owner = int(lock.read_text().strip() or "0")
+            except (OSError, ValueError):
+                owner = 0
+            if owner and owner != os.getpid() and _pid_alive(owner):
+                raise InputError(f"dataset folder {path} is being written by another process (pid {owner}, "
+                                 f"see {lock}): wait for it to finish or use another folder") from None
+            with contextlib.suppress(OSError):
+                lock.unlink()  # stale: its writer died
+    else:
+        raise InputError(f"cannot take the lock {lock}: remove it if no tracktrav run is writing there")
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield path
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()
+        if created:
+            with contextlib.suppress(OSError):
+                path.rmdir()  # only when nothing was written into the new folder
 
 
 class DatasetFolder:
@@ -165,7 +230,7 @@ class DatasetFolder:
         while final.exists():  # a resumed run may start a chunk at an index seen before
             k += 1
             final = self.data_dir / f"chunk-{int(index.min()):08d}-{k}{self.suffix}"
-        tmp = self.data_dir / f".{final.name}.tmp"
+        tmp = self.data_dir / f".{final.name}.{os.getpid()}.tmp"
         if self.manifest.format == "parquet":
             pa = require("pyarrow", "learn")
             pq = require("pyarrow.parquet", "learn")
@@ -190,6 +255,41 @@ class DatasetFolder:
         return {k: v[keep] for k, v in table.items()}
 
     def _read_file(self, path: Path, columns: list[str] | None) -> dict[str, np.ndarray]:
+        try:
+            out = self._read_file_raw(path, columns)
+        except InputError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - pyarrow's and csv's errors have no common base
+            reason = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
+            if isinstance(exc, StopIteration):
+                reason = "the file is empty"
+            raise DamagedChunkError(f"dataset chunk {path} is damaged ({reason}): rerun with --repair to move it "
+                                    f"into {self.path / DAMAGED} and recompute its rows") from None
+        if "index" not in out or (columns is None and len({len(v) for v in out.values()}) > 1):
+            raise DamagedChunkError(f"dataset chunk {path} is damaged (no 'index' column, or columns of "
+                                    f"different lengths): rerun with --repair to move it into "
+                                    f"{self.path / DAMAGED} and recompute its rows")
+        return out
+
+    def repair(self) -> list[Path]:
+        """Move every chunk that cannot be read into ``damaged/``; returns their new paths."""
+        moved = []
+        for chunk in self.chunk_files():
+            try:
+                self._read_file(chunk, None)
+            except DamagedChunkError:
+                target_dir = self.path / DAMAGED
+                target_dir.mkdir(exist_ok=True)
+                target = target_dir / chunk.name
+                k = 0
+                while target.exists():
+                    k += 1
+                    target = target_dir / f"{chunk.name}.{k}"
+                os.replace(chunk, target)
+                moved.append(target)
+        return moved
+
+    def _read_file_raw(self, path: Path, columns: list[str] | None) -> dict[str, np.ndarray]:
         if self.manifest.format == "parquet":
             pq = require("pyarrow.parquet", "learn")
             table = pq.read_table(path, columns=columns)
@@ -242,7 +342,7 @@ def _read_csv(path: Path, columns: list[str] | None) -> dict[str, np.ndarray]:
     return out
 
 
-def open_dataset(path, manifest: Manifest) -> DatasetFolder:
+def open_dataset(path, manifest: Manifest, *, repair: bool = False) -> DatasetFolder:
     """Create the dataset folder ``path`` for ``manifest``, or reopen it to resume.
 
     Raises
@@ -280,6 +380,8 @@ def open_dataset(path, manifest: Manifest) -> DatasetFolder:
     if folder.data_dir.is_dir():  # leftovers of a chunk that was being written when the run died
         for tmp in folder.data_dir.glob(".chunk-*.tmp"):
             tmp.unlink()
+    if repair:
+        folder.repair()
     return folder
 
 

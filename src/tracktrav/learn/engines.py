@@ -184,6 +184,16 @@ class RayEngine(Engine):
         self._started = False
 
 
+def check_engine(name: str, workers=None, address: str | None = None) -> None:
+    """Validate an engine's arguments without starting anything (`make_engine` starts it)."""
+    if name not in ENGINES:
+        raise InputError(f"unknown engine {name!r}; expected one of {', '.join(ENGINES)}")
+    if name == "local" and address:
+        raise InputError("--address applies to the ray engine only; drop it or use --engine ray")
+    if workers is not None:
+        check_workers(workers)
+
+
 def make_engine(name: str, workers=None, address: str | None = None) -> Engine:
     """`LocalEngine` or `RayEngine` by name; ``address`` only applies to ``ray``."""
     if name == "local":

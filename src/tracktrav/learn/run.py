@@ -18,8 +18,8 @@ from ..errors import InputError, require
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from . import report
-from .dataset import DatasetFolder, Manifest, open_dataset, robot_hash, write_json
-from .engines import make_engine
+from .dataset import DatasetFolder, Manifest, dataset_lock, open_dataset, robot_hash, write_json
+from .engines import check_engine, make_engine
 from .patches import SAMPLERS, FeatureRanges, check_ranges, sample_specs
 from .regression import MobilityModel, fit_model
 from .samples import SampleTask
@@ -34,6 +34,25 @@ def check_samples(samples) -> int:
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise InputError(f"samples must be an integer >= 1, got {samples!r}")
     return int(samples)
+
+
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-3, 0.5  # m per patch cell
+
+
+def check_resolution(resolution, robot: RobotModel, chunk_size: int, options: AssessOptions) -> float:
+    """The patch resolution as a float in [`MIN_RESOLUTION`, `MAX_RESOLUTION`] m whose patches fit in
+    memory, or `InputError` (before any file is created)."""
+    from .._checks import check_finite_float, check_memory
+    from .patches import patch_half_size
+
+    value = check_finite_float(resolution, "resolution")
+    if not MIN_RESOLUTION <= value <= MAX_RESOLUTION:
+        raise InputError(f"resolution must be in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m per cell, got {value:g}")
+    side = 2 * patch_half_size(robot.reach, options.patch_margin, value) / value + 1
+    # a chunk's patches and their mosaic, as float64, plus the solvers' per-cell scratch (~8 arrays)
+    check_memory(chunk_size * side * side * 8 * 8, f"patches of {side:.0f} x {side:.0f} cells at {value:g} m "
+                 f"for chunks of {chunk_size}", "use a coarser --resolution or a smaller --chunk")
+    return value
 
 
 @dataclass
@@ -66,7 +85,7 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
              engine: str = "local", address: str | None = None, workers: int | None = None, seed: int = 0,
              sampler: str = "sobol", ranges: FeatureRanges | None = None, resolution: float = 0.05,
              options: AssessOptions | None = None, format: str = "parquet", chunk_size: int = DEFAULT_CHUNK,
-             evaluator: str = "assess",
+             evaluator: str = "assess", repair: bool = False,
              progress: Callable[[int, int], None] | None = None) -> tuple[DatasetFolder, GenerateStats]:
     """Make sure ``out_dir`` holds samples 0 .. ``samples`` - 1; evaluate only those missing.
 
@@ -81,6 +100,7 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
     sampler : ``sobol``, ``halton`` or ``uniform``. ranges : FeatureRanges (default: the paper's).
     resolution : m per patch cell. options : AssessOptions. format : ``parquet`` or ``csv``.
     chunk_size : samples written per chunk (an interruption loses at most the chunks in flight).
+    repair : move unreadable chunks into ``damaged/`` and recompute their rows.
     progress : called with (done, total) after each chunk.
 
     Raises
@@ -96,12 +116,21 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
     ranges = check_ranges(ranges or FeatureRanges(), robot.reach)
+    check_engine(engine, workers, address)
+    resolution = check_resolution(resolution, robot, chunk_size, options or AssessOptions())
     options = options or AssessOptions()
     task = SampleTask(robot=robot, method=method, options=options, resolution=float(resolution), evaluator=evaluator)
     manifest = Manifest(robot_name=robot.name, robot_hash=robot_hash(robot), seed=int(seed), method=method,
                         sampler=sampler, ranges=ranges, resolution=float(resolution),
                         options=dataclasses.asdict(options), format=format, evaluator=evaluator)
-    folder = open_dataset(out_dir, manifest)
+    with dataset_lock(out_dir):
+        return _generate_locked(out_dir, manifest, task, samples, ranges, sampler, seed, chunk_size, engine,
+                                workers, address, repair, progress)
+
+
+def _generate_locked(out_dir, manifest, task, samples, ranges, sampler, seed, chunk_size, engine, workers, address,
+                     repair, progress):
+    folder = open_dataset(out_dir, manifest, repair=repair)
     done = folder.done()
     todo = np.setdiff1d(np.arange(samples), done)
     existing = samples - len(todo)
@@ -170,7 +199,9 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     paths = {"model": out / "model.json", "summary": out / "summary.json", "timings": out / "timings.md"}
     model.save(paths["model"])
     write_json(paths["summary"], summary)
-    paths["timings"].write_text(report.markdown_timing_table(timings, report.machine_line()))
+    from .._files import write_text_atomic
+
+    write_text_atomic(paths["timings"], report.markdown_timing_table(timings, report.machine_line()), "timings")
     if figure:
         from ..viz.learn import plot_mobility
 
