@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quote
 from .patches import FeatureRanges
 from .window import inner_half_size
 
@@ -248,7 +248,7 @@ class MobilityModel:
                              f"reads version {MODEL_VERSION}: retrain it with `tracktrav learn`")
         try:
             powers = np.array(data["powers"], dtype=np.int64).reshape(-1, len(INPUTS))
-            return cls(robot_name=data["robot"]["name"], robot_hash=data["robot"]["hash"], method=data["method"],
+            model = cls(robot_name=data["robot"]["name"], robot_hash=data["robot"]["hash"], method=data["method"],
                        ranges=FeatureRanges.from_dict(data["ranges"]),
                        trained={"slope": tuple(math.radians(v) for v in data["trained"]["slope_deg"]),
                                 "roughness": tuple(float(v) for v in data["trained"]["roughness"])},
@@ -263,8 +263,47 @@ class MobilityModel:
                        trend={k: {"coef": np.array(v["coef"], float), "spread_coef": np.array(v["spread_coef"], float)}
                               for k, v in data["trend"].items()},
                        metrics=data.get("metrics", {}), info=data.get("info", {}))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{where} is a damaged mobility model (missing or bad {exc})") from None
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+            raise InputError(f"{where} is a damaged mobility model (missing or bad {quote(str(exc))})") from None
+        model.check_shapes(where)
+        return model
+
+    def check_shapes(self, where: str = "model") -> None:
+        """Raise `InputError` unless every array has the length the model declares (nothing is
+        zero-padded silently: a cut coefficient list would predict wrong values)."""
+        def bad(what):
+            raise InputError(f"{where} is a damaged mobility model: {what}; retrain it with `tracktrav learn`")
+
+        expected_powers = monomial_powers(len(INPUTS), max(DEGREES))
+        if self.powers.shape != expected_powers.shape or not np.array_equal(self.powers, expected_powers):
+            bad(f"'powers' must be the {len(expected_powers)} monomials of degree <= {max(DEGREES)}")
+        lengths = {d: n_terms(len(INPUTS), d) for d in (0, *DEGREES)}  # degree 0: too few samples to fit
+        for name in self.targets:
+            if name not in BASE_TARGETS and name != TIPPED and not str(name).startswith("flipper_"):
+                bad(f"unknown target {quote(name)} (expected G, O, A, {TIPPED} or flipper_<name>)")
+            for table, label in ((self.coef, "coef"), (self.spread_coef, "spread_coef")):
+                if name not in table:
+                    bad(f"target {name} has no '{label}'")
+                values = table[name]
+                degree = (self.metrics.get(name) or {}).get("degree") if isinstance(self.metrics, dict) else None
+                if label == "spread_coef":
+                    allowed = [n_terms(len(INPUTS), SPREAD_DEGREE)]
+                else:
+                    allowed = [lengths[degree]] if degree in lengths else sorted(lengths.values())
+                if values.ndim != 1 or len(values) not in allowed or not np.isfinite(values).all():
+                    bad(f"'{label}' of {name} must hold {' or '.join(map(str, allowed))} finite numbers, got "
+                        f"{values.size}")
+            trend = self.trend.get(name)
+            if trend is None:
+                bad(f"target {name} has no 'trend'")
+            if len(trend["coef"]) != TREND_DEGREE + 1 or len(trend["spread_coef"]) != SPREAD_DEGREE + 1:
+                bad(f"the trend of {name} must hold {TREND_DEGREE + 1} and {SPREAD_DEGREE + 1} coefficients")
+        extra = sorted(set(self.coef) - set(self.targets))
+        if extra:
+            bad(f"coefficients for target(s) not listed in 'targets': {quote(extra)}")
+        if not (all(math.isfinite(v) and v > 0 for v in self.scales) and math.isfinite(self.window_half_size)
+                and self.window_half_size > 0):
+            bad("'scales' and 'window_half_size' must be finite numbers > 0")
 
     def check_robot(self, robot) -> None:
         """Raise `InputError` unless ``robot`` is the robot this model was trained for."""
