@@ -165,8 +165,16 @@ def dataset_lock(path):
         Another live process holds the lock. A lock left by a dead process is taken over.
     """
     path = Path(path)
-    created = not path.exists()
-    path.mkdir(parents=True, exist_ok=True)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"output {path} exists and is not a folder")
+    existing = next((p for p in path.absolute().parents if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise InputError(f"output {path}: {existing} is a file, not a folder")
+    created = [p for p in (path.absolute(), *path.absolute().parents) if not p.exists()]  # made here, innermost first
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the dataset folder {path}: {exc.strerror or type(exc).__name__}") from None
     lock = path / LOCK
     for _ in range(2):
         try:
@@ -191,9 +199,11 @@ def dataset_lock(path):
     finally:
         with contextlib.suppress(OSError):
             lock.unlink()
-        if created:
-            with contextlib.suppress(OSError):
-                path.rmdir()  # only when nothing was written into the new folder
+        for folder in created:  # only folders left empty: a run refused before writing leaves nothing
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
 
 class DatasetFolder:
