@@ -1,5 +1,6 @@
 """The physics stabiliser: MuJoCo scene, Algorithm 1 (settle), Algorithm 2 (articulate), guards."""
 
+from . import guards as _guards  # noqa: F401 - first: MuJoCo's warnings go to our errors, not a log file
 from .scene import Scene, extract_patch, get_scene
 from .state import Snapshot, StableState, stable_state
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ..errors import PhysicsError
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
@@ -92,6 +93,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
     reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw, bogies0)
     where = {"x": float(x), "y": float(y), "yaw_deg": float(np.degrees(yaw))}
     settled = settle(scene, options, where)
+    _check_on_patch(scene, patch, robot, h_range, where)
     t1 = time.perf_counter()
 
     m, d = scene.model, scene.data
@@ -121,6 +123,21 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         underside=patch.frame.to_world(underside), vicinity=patch.terrain,
         converged=settled.converged, steps=settled.steps, speed_history=settled.speed_history,
         timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3}, stages=stages)
+
+
+def _check_on_patch(scene, patch, robot: RobotModel, h_range: float, where: dict) -> None:
+    """`PhysicsError` when the settled chassis is off the simulated patch: it fell through the
+    terrain (below its lowest cell by more than half the robot's reach), flew above it, or slid
+    beyond its edge. MuJoCo raises no warning for these; a valid row must never hold them."""
+    cx, cy, cz = scene.data.xpos[scene.chassis_body]
+    half = (patch.heights_local.shape[0] - 1) / 2 * patch.terrain.resolution
+    if not (np.isfinite(cz) and cz >= -0.5 * robot.reach):
+        raise PhysicsError(f"the robot fell through the terrain (chassis {-cz:.3g} m below its lowest cell)", where)
+    if cz > h_range + 5 * robot.reach:
+        raise PhysicsError(f"the robot left the terrain upwards (chassis {cz - h_range:.3g} m above it)", where)
+    if max(abs(cx), abs(cy)) > half:
+        raise PhysicsError(f"the robot slid off the simulated patch ({max(abs(cx), abs(cy)):.3g} m from its centre, "
+                           f"half-size {half:.3g} m)", where)
 
 
 def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:
