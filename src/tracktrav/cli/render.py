@@ -11,11 +11,11 @@ from ._state import MethodOpt, RobotOpt, TerrainArg, XOpt, YawOpt, YOpt, assess_
 
 
 def _png(path: Path, what: str) -> Path:
+    from .._files import check_output_path
+
     if path.suffix.lower() != ".png":
         raise InputError(f"{what} {path} must be a .png file")
-    if not path.parent.exists():
-        raise InputError(f"output folder {path.parent} does not exist")
-    return path
+    return check_output_path(path, what)
 
 
 def register(app: typer.Typer) -> None:
@@ -54,8 +54,16 @@ def register(app: typer.Typer) -> None:
         if (stages or convergence is not None) and method != "physics":
             raise InputError("--stages and --convergence show Algorithm 1 and 2, which only --method physics runs")
         default_size = (560, 400) if stages else (960, 640)
-        view = View(azimuth_deg=azimuth, elevation_deg=elevation, width=width or default_size[0],
-                    height=height or default_size[1], zoom=zoom)
+        for name, value in (("--width", width), ("--height", height)):
+            if value is not None and not 16 <= value <= 8192:
+                raise InputError(f"{name} must be a whole number of pixels in [16, 8192], got {value}")
+        for name, value, low, high in (("--azimuth", azimuth, -360.0, 360.0), ("--elevation", elevation, -90.0, 90.0),
+                                       ("--zoom", zoom, 0.01, 100.0)):
+            if not low <= value <= high:  # NaN fails too
+                raise InputError(f"{name} must be a number in [{low:g}, {high:g}], got {value:g}")
+        view = View(azimuth_deg=azimuth, elevation_deg=elevation,
+                    width=default_size[0] if width is None else width,
+                    height=default_size[1] if height is None else height, zoom=zoom)
         options = AssessOptions()
         dem, model, result = assess_state(terrain, robot, x, y, yaw, method, options)
         draw = stages_png if stages else render_png

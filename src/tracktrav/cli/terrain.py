@@ -192,9 +192,9 @@ def show(
     from ..terrain.io import load_dem_layers
     from ..terrain.summary import terrain_summary
 
-    if window <= 0:
-        raise InputError(f"--window must be > 0 m, got {window:g}")
-    if resolution is not None and resolution <= 0:
+    if not 0 < window <= 1e6:  # NaN fails too; 1e308 would overflow the window count
+        raise InputError(f"--window must be in (0, 1e6] m, got {window:g}")
+    if resolution is not None and not 0 < resolution <= 1e4:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
     layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
     terrain = layers.terrain

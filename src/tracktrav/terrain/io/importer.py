@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 
 from ...errors import InputError
 from ..clouds import (DemLayers, check_points, check_rigid_transform, crop_box_mask, dem_from_points, outlier_mask,
@@ -106,6 +107,7 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
         except (TypeError, ValueError):
             raise InputError(f"outliers must be (neighbors, std_ratio), got {outliers!r}") from None
         pts = pts[outlier_mask(pts, int(k), ratio)]
+    _check_grid(pts, resolution, bounds)
     if method == "svm":
         from ..reconstruct import dem_from_points_svm
 
@@ -120,6 +122,31 @@ def points_to_dem(points, resolution: float, *, transform=None, crop=None, min_r
         return layers
     return dem_from_points(pts, resolution, statistic=statistic, max_hole=max_hole, min_points=min_points,
                            bounds=bounds)
+
+
+def _check_grid(pts: np.ndarray, resolution, bounds) -> None:
+    """Refuse a grid that would be degenerate (the cloud inside one cell gives a 2 x 2 DEM of one
+    known cell) or too big for memory, before gridding."""
+    from ..._checks import check_memory, check_positive
+    from ..dem import MAX_RESOLUTION, MIN_RESOLUTION
+
+    resolution = check_positive(resolution, "resolution")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise InputError(f"resolution must lie in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m per cell, "
+                         f"got {resolution:.6g}")
+    if bounds is None:
+        extent = np.ptp(pts[:, :2], axis=0) if len(pts) else np.zeros(2)
+    else:
+        extent = np.array([bounds[1] - bounds[0], bounds[3] - bounds[2]], dtype=float)
+    if len(pts) < 3:
+        raise InputError(f"the cloud has {len(pts)} usable point(s): a DEM needs at least 3 spread over 2 x 2 cells")
+    if not (extent >= resolution).all():
+        raise InputError(f"the cloud spans {extent[0]:.3g} x {extent[1]:.3g} m, less than one "
+                         f"{resolution:g} m cell in x or y: a DEM needs points over at least 2 x 2 cells (use a "
+                         "finer --resolution or a bigger cloud)")
+    cells = float(np.prod(extent / resolution + 2))
+    check_memory(cells * 8 * 8, f"a {extent[0]:.3g} x {extent[1]:.3g} m DEM at {resolution:g} m ({cells:.3g} cells)",
+                 "use a coarser --resolution or --crop")
 
 
 def import_terrain(source, resolution: float | None = None, *, tile=(1, 1), pitch=None, height_range=None,
