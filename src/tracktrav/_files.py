@@ -38,7 +38,7 @@ def check_output_path(path, what: str = "output") -> Path:
         existing = next((p for p in parent.parents if p.exists()), None)
         if parent.is_file() or (existing is not None and existing.is_file()):
             raise InputError(f"{what} {path}: {parent} is a file, not a folder")
-        raise InputError(f"{what} {path}: folder {parent} does not exist (create it first)")
+        raise InputError(f"{what} {path}: folder {parent} does not exist: create it or write elsewhere")
     if not parent.is_dir():
         raise InputError(f"{what} {path}: {parent} is a file, not a folder")
     if path.exists() and not path.is_file():

@@ -63,6 +63,10 @@ def register(app: typer.Typer) -> None:
         for option, path in (("--png", png), ("--convergence", convergence)):
             if path is not None and path.suffix.lower() != ".png":
                 raise InputError(f"{option} {path} must be a .png file")
+            if path is not None:
+                from .._files import check_output_path
+
+                check_output_path(path, option)
         if convergence is not None and method != "physics":
             raise InputError("--convergence shows Algorithm 1, which only --method physics runs")
         dem, model, result = assess_state(terrain, robot, x, y, yaw, method)

@@ -11,6 +11,7 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError, MissingExtraError
+from .._files import check_output_path
 from ._state import check_coordinate, check_yaw_deg
 
 
@@ -43,8 +44,7 @@ def map_command(
 
     if output.suffix.lower() != ".npz":
         raise InputError(f"output {output} must be a .npz file (OUT.tif and PNGs are written beside it)")
-    if not output.parent.exists():
-        raise InputError(f"output folder {output.parent} does not exist")
+    check_output_path(output, "output")
     t, r = _load(terrain, robot)
     checkpoint = Checkpoint.beside(output) if method == "physics" else None
     if checkpoint is not None and restart:
@@ -112,6 +112,8 @@ def arcs_command(
 
     if png is not None and png.suffix.lower() != ".png":
         raise InputError(f"--png {png} must be a .png file")
+    if png is not None:
+        check_output_path(png, "--png")
     t, r = _load(terrain, robot)
     fan = candidate_arcs(t, r, x, y, math.radians(yaw_deg), arcs=arcs, length=length, curvature=curvature,
                          step=step, method=method, workers=workers)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from .._files import check_output_path
 from ..terrain import generators
 
 app = typer.Typer(no_args_is_help=True, help="Make, import and inspect terrains (DEMs).")
@@ -45,6 +46,7 @@ def make(
         "ditch": dict(width=width, depth=0.2 if depth is None else depth, position=position, direction=direction),
         "gap": dict(width=width, depth=1.0 if depth is None else depth, position=position, direction=direction),
     }.get(kind, {})
+    check_output_path(output, "output")  # before the work, not after it
     terrain = generators.make(kind, **common, **params)
     terrain.save(output)
     rows, cols = terrain.shape
@@ -124,6 +126,7 @@ def import_(
     out_suffix = output.suffix.lower()
     if out_suffix not in (".npz", ".tif", ".tiff"):
         raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
+    check_output_path(output, "output")
     kind = source_kind(source)
     matrix = None
     if transform is not None and poses is not None:
@@ -193,7 +196,7 @@ def show(
     from ..terrain.summary import terrain_summary
 
     if not 0 < window <= 1e6:  # NaN fails too; 1e308 would overflow the window count
-        raise InputError(f"--window must be in (0, 1e6] m, got {window:g}")
+        raise InputError(f"--window must be > 0 m and <= 1e6 m, got {window:g}")
     if resolution is not None and not 0 < resolution <= 1e4:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
     layers = load_dem_layers(dem, resolution=resolution, height_range=_numbers(height_range, "--height-range", (2,)))
@@ -203,6 +206,7 @@ def show(
     if not no_png:
         if png is None:
             png = dem.with_name(dem.stem + ("_relief.png" if dem.suffix.lower() == ".png" else ".png"))
+        check_output_path(png, "--png")
         from ..viz.relief import save_relief_png
 
         save_relief_png(terrain, png, title=f"{dem.name}: {info['rows']} x {info['cols']} cells at {info['resolution']:g} m")

@@ -33,8 +33,9 @@ def register(app: typer.Typer) -> None:
 
         if output.suffix.lower() != ".html":
             raise InputError(f"output {output} must be an .html file, e.g. -o scene.html")
-        if not output.parent.is_dir():
-            raise InputError(f"output folder {output.parent} does not exist: create it or write elsewhere")
+        from .._files import check_output_path
+
+        check_output_path(output, "output")
         if costmap is None and (layer is not None or yaw_index is not None):
             raise InputError("--layer and --yaw-index colour the terrain by a cost map: give --costmap MAP.npz too")
         cm = None

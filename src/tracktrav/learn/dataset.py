@@ -24,6 +24,7 @@ import contextlib
 import csv
 import dataclasses
 import hashlib
+import io
 import json
 import math
 import os
@@ -333,9 +334,14 @@ def _csv_cell(name, value) -> str:
 
 def _read_csv(path: Path, columns: list[str] | None) -> dict[str, np.ndarray]:
     with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader)
-        rows = list(reader)
+        text = fh.read()
+    if not text.endswith("\n"):  # the writer ends every row: a file cut short ends mid-row
+        raise ValueError("the file ends in the middle of a row (truncated)")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = next(reader)
+    rows = list(reader)
+    if any(len(r) != len(header) for r in rows):
+        raise ValueError(f"a row does not have the {len(header)} cells of the header")
     out = {}
     for k, name in enumerate(header):
         if columns is not None and name not in columns:

@@ -103,9 +103,9 @@ def save_terrain(terrain: Terrain, path, *, layers: dict | None = None) -> None:
     ``layers`` (for example ``DemLayers.layers()``: counts, filled) are stored beside the heights:
     as extra keys in `.npz`, as named extra bands in GeoTIFF; a PNG keeps the heights only.
     """
-    from ..._files import atomic_output
+    from ..._files import atomic_output, check_output_path
 
-    path = Path(path)
+    path = check_output_path(path, "terrain file")
     suffix = path.suffix.lower()
     if suffix == ".npz":
         with atomic_output(path, "terrain file") as tmp:
