@@ -482,3 +482,53 @@ def test_import_resolution_out_of_range(capsys, tmp_path):
     (tmp_path / "c.xyz").write_text("0 0 1\n1 1 0\n2 0 1\n")
     code, _, err = run(capsys, "terrain", "import", tmp_path / "c.xyz", "-r", "1e308", "-o", tmp_path / "d.npz")
     one_line_error(code, err, "resolution must lie in")
+
+
+# ---------------------------------------------------------------- real terrain that should just work
+@pytest.mark.parametrize("tile, resolution", [("full_ramp", 0.025), ("full_ramp", 0.03), ("half_ramp", 0.025)])
+def test_nist_tiles_abut_at_their_junctions(shared_data, tile, resolution):
+    from tracktrav.terrain.io.importer import import_terrain
+    from tracktrav.terrain.meshes import JUNCTION_OVERLAP
+
+    # before the fix these tilings had a line of unknown cells along x = 0 (184, 155 and 46 cells)
+    layers = import_terrain(shared_data / "nist" / f"{tile}.dae", resolution, tile=(2, 2))
+    t = layers.terrain
+    xs, ys = t.xy_grid()
+    seam = (np.abs(xs) < resolution) | (np.abs(ys) < resolution)
+    assert seam.sum() > 50 and not np.isnan(t.heights[seam]).any()
+    # the seam column holds the heights of its neighbours (the ramps are continuous across it)
+    j = int(np.argmin(np.abs(xs[0])))
+    assert np.nanmax(np.abs(t.heights[:, j] - t.heights[:, j - 1])) < 0.4 * resolution + 1e-9
+    assert JUNCTION_OVERLAP <= 0.01 * resolution  # the overlap changes no cell
+
+
+def test_assessment_at_a_nist_junction_needs_no_max_hole(shared_data, capsys, tmp_path):
+    out = tmp_path / "arena.npz"
+    code, _, err = run(capsys, "terrain", "import", shared_data / "nist" / "full_ramp.dae", "--tile", "3x3",
+                       "-r", "0.025", "-o", out)
+    assert code == 0, err
+    # x = 0.59 m is the junction of the first and second columns of tiles
+    code, out_text, err = run(capsys, "assess", out, "--x", 0.59, "--y", 0.0, "--method", "quasistatic", "--json")
+    assert code == 0, err
+    assert json.loads(out_text)["costs"]["G"] > 0
+
+
+def test_base_poses_chain_with_the_sensor_calibration(shared_data, capsys, tmp_path):
+    scan = shared_data / "monoforce" / "marv_lidar_scan.npz"
+    calib = shared_data / "monoforce" / "marv_calibration.yaml"
+    common = ["-r", "0.1", "--transform", calib, "--key", "T_base_link__os_sensor", "--crop", "-4,4,-4,4"]
+    code, _, err = run(capsys, "terrain", "import", scan, "-o", tmp_path / "base.npz", *common)
+    assert code == 0, err
+    # a log of the base's poses: at t = 2 s the base stood at (10, -5, 2) m, level, heading +x
+    log = tmp_path / "poses.csv"
+    log.write_text("stamp,T00,T01,T02,T03,T10,T11,T12,T13,T20,T21,T22,T23\n"
+                   "1.0,1,0,0,0,0,1,0,0,0,0,1,0\n"
+                   "2.0,1,0,0,10,0,1,0,-5,0,0,1,2\n")
+    world = ["-r", "0.1", "--transform", calib, "--key", "T_base_link__os_sensor", "--crop", "6,14,-9,-1"]
+    code, _, err = run(capsys, "terrain", "import", scan, "-o", tmp_path / "world.npz", *world,
+                       "--poses", log, "--stamp", 2.0)
+    assert code == 0, err
+    base, moved = Terrain.load(tmp_path / "base.npz"), Terrain.load(tmp_path / "world.npz")
+    # world = pose x calibration x p: the base-frame DEM moved by (10, -5, 2) m
+    np.testing.assert_allclose(moved.origin, base.origin + [10.0, -5.0], atol=1e-9)
+    np.testing.assert_allclose(moved.heights, base.heights + 2.0, atol=1e-6, equal_nan=True)

@@ -92,7 +92,8 @@ def import_(
                                              "3x4/4x4) or a YAML/JSON file"),
     transform_key: str = typer.Option(None, "--key", help="key of the matrix in the --transform file "
                                                           "(e.g. T_base_link__os_sensor)"),
-    poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp"),
+    poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp. "
+                                          "With --transform they are the base's poses: world = pose x transform"),
     stamp: float = typer.Option(None, help="time of the scan, s (with --poses)"),
     max_gap: float = typer.Option(None, help="largest accepted time to the nearest pose, s"),
     crop: str = typer.Option(None, help="cloud: keep x_min,x_max,y_min,y_max[,z_min,z_max] (m, after the transform)"),
@@ -119,7 +120,7 @@ def import_(
     from ..errors import InputError
     from ..terrain.io import save_terrain
     from ..terrain.io.importer import import_terrain, source_kind
-    from ..terrain.io.transforms import pose_at_stamp, transform_from_text
+    from ..terrain.io.transforms import compose_transforms, pose_at_stamp, transform_from_text
 
     if resolution <= 0:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
@@ -129,8 +130,6 @@ def import_(
     check_output_path(output, "output")
     kind = source_kind(source)
     matrix = None
-    if transform is not None and poses is not None:
-        raise InputError("give either --transform or --poses, not both")
     if transform_key is not None and transform is None:
         raise InputError("--key names a matrix in a --transform file; give --transform FILE too")
     if transform is not None:
@@ -138,7 +137,10 @@ def import_(
     if poses is not None:
         if stamp is None:
             raise InputError("--poses needs --stamp (the scan's time, s)")
-        matrix = pose_at_stamp(poses, stamp, max_gap)
+        pose = pose_at_stamp(poses, stamp, max_gap)
+        # a log of base poses and the sensor's calibration: sensor -> base (calibration), then
+        # base -> world (pose); alone, the poses are the sensor's
+        matrix = pose if matrix is None else compose_transforms(pose, matrix)
     elif stamp is not None:
         raise InputError("--stamp needs --poses (a CSV of stamp, T00..T23)")
     options = {}

@@ -213,6 +213,9 @@ def place_meshes(meshes) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(all_v), np.concatenate(all_f)
 
 
+JUNCTION_OVERLAP = 1e-4  # m; far above float32 vertex precision (~1e-7 m at 1 m), far below any cell
+
+
 def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray, np.ndarray]:
     """Repeat a mesh tile on an ``nx`` x ``ny`` grid, centred where the tile was.
 
@@ -222,7 +225,10 @@ def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray
     nx, ny : int >= 1
         Tiles along x and y.
     pitch : float or (float, float), optional
-        Spacing of the tiles, metres; default the tile's xy footprint (tiles touch).
+        Spacing of the tiles, metres; default the tile's xy footprint less `JUNCTION_OVERLAP`, so
+        neighbouring tiles overlap by 0.1 mm and abut: with the exact footprint the two edges of a
+        junction meet only to float32 precision and a ray cast on the seam can miss both (a line
+        of unknown cells along every junction, as the NIST tiles showed).
 
     Returns
     -------
@@ -233,7 +239,7 @@ def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray
     if nx < 1 or ny < 1:
         raise InputError(f"tiling must be at least 1x1, got {nx}x{ny}")
     if pitch is None:
-        px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0)
+        px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0) - JUNCTION_OVERLAP
     else:
         pp = np.broadcast_to(np.asarray(pitch, dtype=float), (2,))
         px, py = (check_positive(q, "tile pitch") for q in pp)

@@ -150,3 +150,12 @@ def pose_at_stamp(path, stamp: float, max_gap: float | None = None) -> np.ndarra
     if max_gap is not None and gap > max_gap:
         raise InputError(f"the pose nearest to stamp {t:.9g} in {path} is {gap:.3g} s away (more than {max_gap:g} s)")
     return check_rigid_transform(poses[k], name=f"{path} pose at stamp {stamps[k]:.9g}")
+
+
+def compose_transforms(outer, inner) -> np.ndarray:
+    """The 4 x 4 rigid transform applying ``inner`` first, then ``outer`` (``outer @ inner``).
+
+    For a robot log: ``compose_transforms(T_world_base, T_base_sensor)`` = T_world_sensor.
+    Both are 3 x 4 or 4 x 4 rigid matrices (checked).
+    """
+    return check_rigid_transform(outer, name="pose") @ check_rigid_transform(inner, name="transform")
