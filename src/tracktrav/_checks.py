@@ -99,3 +99,16 @@ def check_memory(nbytes: float, what: str, hint: str = "") -> None:
         need = format_bytes(nbytes) if math.isfinite(nbytes) else "an unbounded amount"
         raise InputError(f"{what} would need {need} of memory and {format_bytes(available)} is available"
                          + (f": {hint}" if hint else ""))
+
+
+def npz_failure_reason(path, exc: BaseException) -> str:
+    """A short reason why numpy could not read the `.npz` ``path``, without numpy's advice to
+    set ``allow_pickle=True`` (never right for a file from elsewhere)."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        return "not an .npz (zip) archive: damaged, or another format"
+    if "pickle" in str(exc):
+        return "a member is not a plain numeric array"
+    text = str(exc).strip()
+    return text.splitlines()[0][:100] if text else type(exc).__name__

@@ -35,6 +35,9 @@ def make(
     seed: int = typer.Option(0, help="random seed (rough)"),
 ):
     """Generate a synthetic terrain and write it as a DEM."""
+    for name, value in (("--slope", slope_deg), ("--aspect", aspect_deg), ("--direction", direction_deg)):
+        if not -360 <= value <= 360:  # NaN fails too
+            raise typer.BadParameter(f"must be an angle in [-360, 360] degrees, got {value:g}", param_hint=name)
     common = dict(size=size, resolution=resolution)
     direction = math.radians(direction_deg)
     params = {
@@ -124,6 +127,9 @@ def import_(
 
     if resolution <= 0:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
+    if not 0 < svm_nu <= 1 or not 0 < svm_sigma < 1e3 or svm_max_points < 1:  # checked even when unused
+        raise InputError(f"--svm-nu must be in (0, 1], --svm-sigma in (0, 1000) m and --svm-max-points >= 1, got "
+                         f"{svm_nu:g}, {svm_sigma:g}, {svm_max_points}")
     out_suffix = output.suffix.lower()
     if out_suffix not in (".npz", ".tif", ".tiff"):
         raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")

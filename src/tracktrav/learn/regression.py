@@ -318,6 +318,8 @@ class MobilityModel:
 def load_model(path, robot=None) -> MobilityModel:
     """Read a model JSON file; with ``robot``, also check it was trained for that robot."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"model file {path} is a folder: give the model.json inside it")
     if not path.is_file():
         raise InputError(f"model file {path} does not exist")
     try:

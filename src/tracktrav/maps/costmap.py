@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._checks import check_memory
 from ..errors import InputError
 from ..options import AssessOptions
 from ..progress import ProgressBar
@@ -260,6 +261,9 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws=16, stride=1, method: str
 
     n_yaw, (rows, cols) = len(yaw_list), grid.shape
     names = POSE_LAYERS + COST_LAYERS + tuple(flipper_layer(f.name) for f in robot.flippers)
+    # the layers, the masks and the batch of states of one chunk of rows, float64
+    check_memory(n_yaw * rows * cols * (len(names) + 4) * 8 * 2, f"a {rows} x {cols} map x {n_yaw} yaws",
+                 "use a larger --stride or fewer --yaws")
     layers = {n: np.full((n_yaw, rows, cols), np.nan) for n in names}
     valid = np.zeros((n_yaw, rows, cols), bool)
     fits = grid.fits

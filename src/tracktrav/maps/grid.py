@@ -48,6 +48,9 @@ def check_count(value, name: str) -> int:
     return out
 
 
+MAX_YAWS = 3600
+
+
 def yaw_headings(yaws) -> np.ndarray:
     """The map's headings ``np.arange(yaws) * 2 pi / yaws``, radians, shape (yaws,).
 
@@ -57,6 +60,8 @@ def yaw_headings(yaws) -> np.ndarray:
         If ``yaws`` is not a whole number >= 1.
     """
     n = check_count(yaws, "yaws (number of headings)")
+    if n > MAX_YAWS:
+        raise InputError(f"yaws (number of headings) must be at most {MAX_YAWS} (one per 0.1 deg), got {n}")
     return np.arange(n) * (2 * np.pi / n)
 
 

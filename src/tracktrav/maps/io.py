@@ -65,6 +65,8 @@ def load_costmap(path):
     path = Path(path)
     if not path.exists():
         raise InputError(f"cost map file {path} does not exist")
+    if not path.is_file():
+        raise InputError(f"cost map file {path} is a folder, not a file")
     if path.suffix.lower() != ".npz":
         raise InputError(f"cost map file {path}: unsupported format {path.suffix or '(none)'}; expected .npz")
     try:
@@ -85,7 +87,9 @@ def load_costmap(path):
     except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(f"{path} is not a readable cost map .npz ({exc})") from None
+        from .._checks import npz_failure_reason
+
+        raise InputError(f"{path} is not a readable cost map .npz ({npz_failure_reason(path, exc)})") from None
 
 
 def geotiff_bands(costmap) -> list[tuple[str, np.ndarray]]:

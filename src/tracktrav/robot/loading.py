@@ -62,6 +62,9 @@ class _Reader:
         self.source = source
         self.path = path
         if not isinstance(data, dict):
+            if not path:
+                raise InputError(f"robot file {self.source} must be a mapping of fields (name, chassis, tracks, "
+                                 f"...), got {quote(data)}")
             self.fail(path, "a mapping of fields", data)
         self.data = data
 

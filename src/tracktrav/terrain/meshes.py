@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import check_finite_float, check_positive
+from .._checks import check_finite_float, check_memory, check_positive
 from ..errors import InputError
 from .clouds import DemLayers
 from .dem import Terrain
@@ -213,6 +213,7 @@ def place_meshes(meshes) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(all_v), np.concatenate(all_f)
 
 
+MAX_TILES = 10_000
 JUNCTION_OVERLAP = 1e-4  # m; far above float32 vertex precision (~1e-7 m at 1 m), far below any cell
 
 
@@ -238,11 +239,18 @@ def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray
     nx, ny = int(nx), int(ny)
     if nx < 1 or ny < 1:
         raise InputError(f"tiling must be at least 1x1, got {nx}x{ny}")
+    if nx * ny > MAX_TILES:
+        raise InputError(f"tiling {nx}x{ny} makes {nx * ny} tiles; at most {MAX_TILES} are allowed")
+    # the copies, their faces and the rasteriser's per-triangle arrays
+    check_memory(nx * ny * (v.nbytes + f.nbytes) * 8, f"tiling {nx}x{ny} of a {len(f)}-triangle mesh",
+                 "use fewer tiles")
     if pitch is None:
         px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0) - JUNCTION_OVERLAP
     else:
         pp = np.broadcast_to(np.asarray(pitch, dtype=float), (2,))
         px, py = (check_positive(q, "tile pitch") for q in pp)
+        if max(px, py) > 1e4:
+            raise InputError(f"tile pitch must be at most 1e4 m, got {max(px, py):g}")
     items = [(v, f, ((a - (nx - 1) / 2) * px, (b - (ny - 1) / 2) * py, 0.0, 0.0))
              for b in range(ny) for a in range(nx)]
     return place_meshes(items)

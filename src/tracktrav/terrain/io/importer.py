@@ -134,6 +134,10 @@ def _check_grid(pts: np.ndarray, resolution, bounds) -> None:
     if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
         raise InputError(f"resolution must lie in [{MIN_RESOLUTION:g}, {MAX_RESOLUTION:g}] m per cell, "
                          f"got {resolution:.6g}")
+    from ..dem import MAX_COORDINATE
+
+    if len(pts) and np.abs(pts).max() > MAX_COORDINATE:  # else the extent overflows to inf
+        raise InputError(f"the cloud has coordinates beyond +/-{MAX_COORDINATE:g} m: check its units or the transform")
     if bounds is None:
         extent = np.ptp(pts[:, :2], axis=0) if len(pts) else np.zeros(2)
     else:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..._checks import check_memory
+from ..._checks import check_memory, npz_failure_reason
 from ...errors import InputError
 from ..dem import Terrain
 
@@ -33,13 +33,7 @@ def read_npz(path: Path) -> Terrain:
         if isinstance(exc, InputError):
             raise
         # numpy's message for a non-array member advises allow_pickle=True: never do that here
-        if not zipfile.is_zipfile(path):
-            reason = "not an .npz (zip) archive: damaged, or another format"
-        elif "pickle" in str(exc):
-            reason = "a member is not a plain numeric array"
-        else:
-            reason = str(exc).splitlines()[0][:100] if str(exc) else type(exc).__name__
-        raise InputError(f"{path} is not a readable .npz DEM ({reason})") from None
+        raise InputError(f"{path} is not a readable .npz DEM ({npz_failure_reason(path, exc)})") from None
     for key, arr in (("heights", heights), ("resolution", resolution), ("origin", origin)):
         if arr.dtype.kind not in "biuf":
             raise InputError(f"{path}: '{key}' must be numbers (float or int), got dtype {arr.dtype}")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, quote
 
 _TYPES = {("F", 4): "f4", ("F", 8): "f8", ("I", 1): "i1", ("I", 2): "i2", ("I", 4): "i4", ("I", 8): "i8",
           ("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4", ("U", 8): "u8"}
@@ -32,7 +32,7 @@ def _parse_header(raw: bytes, path: Path):
         key, *vals = line.split()
         key = key.upper()
         if key not in _HEADER_KEYS:
-            raise InputError(f"{path}: malformed PCD header: unknown line {line[:40]!r}; expected keys "
+            raise InputError(f"{path}: malformed PCD header: unknown line {quote(line, 40)}; expected keys "
                              f"{' '.join(_HEADER_KEYS)}")
         header[key] = vals
         if key == "DATA":

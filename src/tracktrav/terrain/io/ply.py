@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, quote
 
 _TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
           "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
@@ -55,7 +55,7 @@ def _parse_header(raw: bytes, path: Path):
                 raise InputError(f"{path}: unsupported PLY property {line.strip()!r}; supported types: "
                                  f"{', '.join(sorted(set(_TYPES)))}")
         else:
-            raise InputError(f"{path}: malformed PLY header: unknown line {line.strip()[:40]!r}")
+            raise InputError(f"{path}: malformed PLY header: unknown line {quote(line.strip(), 40)}")
     if fmt is None:
         raise InputError(f"{path}: malformed PLY header: no format line")
     return fmt, elements, body_start

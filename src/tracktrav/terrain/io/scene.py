@@ -36,15 +36,12 @@ def load_scene(path) -> tuple[np.ndarray, np.ndarray]:
         If the file is not a mapping with a non-empty ``meshes`` list, an entry lacks ``mesh`` or
         has a malformed ``at``/``yaw_deg``/``tile``/``pitch``, or a mesh file cannot be read.
     """
-    import yaml
+    from ..._yaml import load_yaml
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"scene file {path} does not exist")
-    try:
-        doc = yaml.safe_load(path.read_text(errors="replace"))
-    except yaml.YAMLError as exc:
-        raise InputError(f"scene file {path} is not valid YAML ({str(exc).splitlines()[0]})") from None
+    doc = load_yaml(path.read_bytes(), f"scene file {path}")  # no aliases, bounded depth
     if not isinstance(doc, dict) or not isinstance(doc.get("meshes"), list) or not doc["meshes"]:
         raise InputError(f"scene file {path} must hold a non-empty list 'meshes' of entries "
                          "{mesh: FILE, at: [x, y, z], yaw_deg: A, tile: [nx, ny]}")

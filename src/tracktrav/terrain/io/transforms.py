@@ -44,15 +44,15 @@ def transform_from_file(path, key: str | None = None) -> np.ndarray:
         If the file is missing or unreadable, ``key`` is unknown (the message lists the keys), no
         key is given but the file holds several matrices, or the matrix is not rigid.
     """
-    import yaml
+    from ..._yaml import load_yaml
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"transform file {path} does not exist")
     text = path.read_text(errors="replace")
     try:
-        doc = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        doc = json.loads(text) if path.suffix.lower() == ".json" else load_yaml(text, f"transform file {path}")
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise InputError(f"transform file {path} is not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'} "
                          f"({str(exc).splitlines()[0]})") from None
     if key is not None:
