@@ -113,7 +113,7 @@ def stairs(size=10.0, resolution=0.05, *, rise=0.17, run=0.29, count=6, start=0.
     x, y, res, origin = _grid(size, resolution)
     rise, run = check_finite_float(rise, "rise"), check_positive(run, "run")
     if int(count) != count or not 1 <= count <= 100_000:
-        raise InputError(f"count must be a whole number in [1, 100000], got {count!r}")
+        raise InputError(f"count must be a positive integer (at most 100000), got {count!r}")
     d = _along(x, y, direction) - check_finite_float(start, "start")
     n = np.clip(np.floor(d / run) + 1, 0, int(count))
     return Terrain(rise * n, res, origin)
