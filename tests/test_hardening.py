@@ -532,3 +532,34 @@ def test_base_poses_chain_with_the_sensor_calibration(shared_data, capsys, tmp_p
     # world = pose x calibration x p: the base-frame DEM moved by (10, -5, 2) m
     np.testing.assert_allclose(moved.origin, base.origin + [10.0, -5.0], atol=1e-9)
     np.testing.assert_allclose(moved.heights, base.heights + 2.0, atol=1e-6, equal_nan=True)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_killing_learn_ends_its_workers_and_frees_the_folder(tmp_path, sig):
+    out = tmp_path / "ds"
+    env = {**os.environ, "PYTHONPATH": SRC}
+    cmd = [sys.executable, "-m", "tracktrav", "learn", "-o", str(out), "--samples", "100000", "--chunk", "4",
+           "--method", "physics", "--workers", "2", "--no-figure", "--format", "csv"]
+    learn = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 120
+        while not list((out / "data").glob("chunk-*.csv")) and time.time() < deadline and learn.poll() is None:
+            time.sleep(0.2)
+        assert learn.poll() is None, learn.stderr.read()
+        workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(learn.pid)], capture_output=True,
+                                                  text=True).stdout.split()]
+        assert len(workers) >= 2 and (out / ".lock").read_text() == str(learn.pid)
+        learn.send_signal(sig)
+        assert learn.wait(30) == (143 if sig == signal.SIGTERM else -signal.SIGKILL)
+        deadline = time.time() + 10
+        while any(_alive(p) for p in workers) and time.time() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in workers)
+        # SIGTERM cleans up; after kill -9 the lock names a dead process and the next run takes it over
+        assert (out / ".lock").exists() == (sig == signal.SIGKILL)
+        assert not list((out / "data").glob(".chunk-*.tmp")) or sig == signal.SIGKILL
+    finally:
+        learn.kill()
+        learn.wait()
+        learn.stderr.close()

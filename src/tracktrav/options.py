@@ -80,7 +80,8 @@ class AssessOptions:
                 continue
             ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
             if not ok or not low <= value <= high:
-                raise InputError(f"option {name} must be a number in [{low:g}, {high:g}] ({_WHY[name]}), "
+                sign = "> 0" if low > 0 else ">= 0"
+                raise InputError(f"option {name} must be a number {sign} in [{low:g}, {high:g}] ({_WHY[name]}), "
                                  f"got {quote(value)}")
         for name, high in (("rest_steps", 1_000), ("max_steps", MAX_STEPS)):
             value = getattr(self, name)
