@@ -12,7 +12,7 @@ from .errors import InputError, quote
 # the terrain), the loops they drive do not end in reasonable time, or the memory they set explodes.
 MAX_STEPS = 100_000
 _RANGES = {
-    "timestep": (1e-4, 0.03),
+    "timestep": (1e-4, 0.02),
     "linear_tolerance": (1e-6, 1.0),
     "angular_tolerance": (1e-6, 1.0),
     "friction": (1e-3, 100.0),
@@ -22,7 +22,8 @@ _RANGES = {
     "flipper_tolerance": (1e-6, 0.5),
 }
 _WHY = {
-    "timestep": "s; the paper uses 0.015; a step of 1.0 let the robot fall through the terrain unnoticed",
+    "timestep": "s; the paper uses 0.015; at 0.03 a robot on a step settled 12 degrees away from its 0.005 s "
+                "state (bench/bench_timestep.py), and 1.0 let it fall through the terrain",
     "linear_tolerance": "m/s", "angular_tolerance": "rad/s", "friction": "Coulomb coefficient",
     "drop_height": "m", "patch_margin": "m", "clearance_spacing": "m; smaller multiplies the samples of G",
     "flipper_tolerance": "rad; the bisection of Algorithm 2 stops there",
