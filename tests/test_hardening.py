@@ -563,3 +563,32 @@ def test_killing_learn_ends_its_workers_and_frees_the_folder(tmp_path, sig):
         learn.kill()
         learn.wait()
         learn.stderr.close()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_killing_a_physics_map_ends_its_workers(tmp_path, sig):
+    dem = tmp_path / "big.npz"
+    generators.rough(6.0, 0.05, roughness=0.03, correlation_length=0.3, rng=0).save(dem)
+    cmd = [sys.executable, "-m", "tracktrav", "map", str(dem), "--robot", "talos", "--method", "physics",
+           "--workers", "2", "--yaws", "8", "-o", str(tmp_path / "m.npz")]
+    job = subprocess.Popen(cmd, env={**os.environ, "PYTHONPATH": SRC}, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    try:
+        deadline, workers = time.time() + 120, []
+        while len(workers) < 2 and time.time() < deadline and job.poll() is None:
+            time.sleep(0.2)
+            workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(job.pid)], capture_output=True,
+                                                      text=True).stdout.split()]
+        assert job.poll() is None and len(workers) >= 2
+        time.sleep(1.0)  # the workers are busy with states now
+        job.send_signal(sig)
+        job.wait(30)
+        deadline = time.time() + 10
+        while any(_alive(p) for p in workers) and time.time() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in workers)
+        assert not (tmp_path / "m.npz").exists()  # no half-written map
+    finally:
+        job.kill()
+        job.wait()
