@@ -114,7 +114,7 @@ def _physics_chunk(args):
         try:
             out.append((i, _assess_physics(terrain, robot, float(x), float(y), float(yaw), options)))
         except Exception as exc:  # noqa: BLE001 - one state's failure (e.g. OverflowError) must not end the batch
-            reason = str(exc).splitlines()[0] if str(exc) else ""
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             out.append((i, reason if isinstance(exc, TracktravError) else f"{type(exc).__name__}: {reason}"[:300]))
     return out
 
