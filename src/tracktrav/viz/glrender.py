@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ..physics import guards as _guards  # noqa: F401 - MuJoCo warnings: into our errors, no MUJOCO_LOG.TXT
 from ..robot.export import FREEJOINT, bogie_joint, flipper_joint, mjcf_robot
 from ..robot.geometry import collision_primitives
-from ..physics import guards as _guards  # noqa: F401 - MuJoCo warnings: into our errors, no MUJOCO_LOG.TXT
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
 from ..transforms import matrix_from_rpy, quat_from_matrix
