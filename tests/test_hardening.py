@@ -592,3 +592,30 @@ def test_killing_a_physics_map_ends_its_workers(tmp_path, sig):
     finally:
         job.kill()
         job.wait()
+
+
+def test_notched_nist_tiles_have_their_junction_seam_closed(shared_data):
+    from tracktrav.terrain.io.importer import import_terrain
+    from tracktrav.terrain.io.meshes import load_mesh
+    from tracktrav.terrain.meshes import tile_junctions
+
+    path, r = shared_data / "nist" / "elevated_ramps.dae", 0.02
+    vertices, _ = load_mesh(path)  # one half of a side stands 5 mm proud: the tile is 1.185 x 1.18 m
+    xs_j, ys_j = tile_junctions(vertices, 3, 3)
+    layers = import_terrain(path, r, tile=(3, 3))
+    t, filled = layers.terrain, layers.filled
+    xs, ys = t.xy_grid()
+    near = (np.abs(xs[..., None] - xs_j).min(-1) <= r) | (np.abs(ys[..., None] - ys_j).min(-1) <= r)
+    # before: 92 unknown cells along the junctions; now only where the tile's own seam (y = 0 of
+    # each tile, a line of unknown cells inside the mesh) crosses them, with no ground on either side
+    assert np.isnan(t.heights[near]).sum() <= 4
+    assert filled.sum() > 50 and near[filled].all() and (layers.counts[filled] == 0).all()
+    checked = 0
+    for x_j in xs_j:  # a filled cell of a vertical seam lies between the known cells beside the band
+        band = np.nonzero(np.abs(xs[0] - x_j) <= r)[0]
+        left, right = t.heights[:, band[0] - 1], t.heights[:, band[-1] + 1]
+        for i, j in zip(*np.nonzero(filled[:, band])):
+            h = t.heights[i, band[j]]
+            assert min(left[i], right[i]) - 1e-9 <= h <= max(left[i], right[i]) + 1e-9
+            checked += 1
+    assert checked > 20

@@ -244,13 +244,60 @@ def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray
     # the copies, their faces and the rasteriser's per-triangle arrays
     check_memory(nx * ny * (v.nbytes + f.nbytes) * 8, f"tiling {nx}x{ny} of a {len(f)}-triangle mesh",
                  "use fewer tiles")
-    if pitch is None:
-        px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0) - JUNCTION_OVERLAP
-    else:
-        pp = np.broadcast_to(np.asarray(pitch, dtype=float), (2,))
-        px, py = (check_positive(q, "tile pitch") for q in pp)
-        if max(px, py) > 1e4:
-            raise InputError(f"tile pitch must be at most 1e4 m, got {max(px, py):g}")
+    px, py = _tile_pitch(v, pitch)
     items = [(v, f, ((a - (nx - 1) / 2) * px, (b - (ny - 1) / 2) * py, 0.0, 0.0))
              for b in range(ny) for a in range(nx)]
     return place_meshes(items)
+
+
+def _tile_pitch(v: np.ndarray, pitch) -> tuple[float, float]:
+    if pitch is None:
+        px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0) - JUNCTION_OVERLAP
+        return float(px), float(py)
+    pp = np.broadcast_to(np.asarray(pitch, dtype=float), (2,))
+    px, py = (check_positive(q, "tile pitch") for q in pp)
+    if max(px, py) > 1e4:
+        raise InputError(f"tile pitch must be at most 1e4 m, got {max(px, py):g}")
+    return px, py
+
+
+def tile_junctions(vertices, nx: int, ny: int, pitch=None) -> tuple[np.ndarray, np.ndarray]:
+    """Where the tiles of `tile_mesh` meet: x of the nx - 1 junctions between columns of tiles and
+    y of the ny - 1 between rows, metres (midway between one tile's edge and the next one's)."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    px, py = _tile_pitch(v, pitch)
+    lo, hi = v[:, :2].min(axis=0), v[:, :2].max(axis=0)
+    xs = [((a - (nx - 1) / 2) * px + hi[0] + (a + 1 - (nx - 1) / 2) * px + lo[0]) / 2 for a in range(int(nx) - 1)]
+    ys = [((b - (ny - 1) / 2) * py + hi[1] + (b + 1 - (ny - 1) / 2) * py + lo[1]) / 2 for b in range(int(ny) - 1)]
+    return np.array(xs), np.array(ys)
+
+
+def close_junctions(layers: DemLayers, xs, ys) -> DemLayers:
+    """Fill the unknown cells within one cell of the tile junctions at ``xs`` (vertical lines) and
+    ``ys`` (horizontal lines), linearly between the known cells just beside that band.
+
+    A tile whose corners are notched (NIST's elevated ramps: one half of a side 5 mm proud of the
+    other) leaves a seam narrower than a cell where it meets the next tile; no real gap is that
+    narrow. Only cells with known ground on both sides of the junction are filled, and they are
+    marked in ``filled`` (their ``counts`` stay 0).
+    """
+    t = layers.terrain
+    heights, filled = t.heights.copy(), layers.filled.copy()
+    for axis, lines in ((1, xs), (0, ys)):
+        h = heights if axis == 1 else heights.T
+        fl = filled if axis == 1 else filled.T
+        coord = t.origin[0 if axis == 1 else 1] + t.resolution * np.arange(h.shape[1])
+        for line in np.asarray(lines, dtype=float):
+            band = np.nonzero(np.abs(coord - line) <= t.resolution)[0]
+            if len(band) == 0 or band[0] == 0 or band[-1] == h.shape[1] - 1:
+                continue
+            left, right = band[0] - 1, band[-1] + 1
+            rows = np.isnan(h[:, band]).any(axis=1) & np.isfinite(h[:, left]) & np.isfinite(h[:, right])
+            w = (band - left) / (right - left)
+            across = h[rows, left][:, None] * (1 - w) + h[rows, right][:, None] * w
+            block = h[np.ix_(rows, band)]
+            hole = np.isnan(block)
+            block[hole] = across[hole]
+            h[np.ix_(rows, band)] = block
+            fl[np.ix_(rows, band)] |= hole
+    return DemLayers(Terrain(heights, t.resolution, t.origin), layers.counts, filled)

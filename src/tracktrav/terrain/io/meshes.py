@@ -12,7 +12,7 @@ import numpy as np
 
 from ...errors import InputError, require
 from ..clouds import DemLayers
-from ..meshes import dem_from_mesh, tile_mesh
+from ..meshes import close_junctions, dem_from_mesh, tile_junctions, tile_mesh
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".dae", ".off", ".glb", ".gltf")
 
@@ -50,20 +50,28 @@ def load_mesh(path) -> tuple[np.ndarray, np.ndarray]:
 
 def save_mesh(path, vertices, faces) -> None:
     """Write a mesh (OBJ, STL, PLY, ...) through trimesh."""
+    from ..._files import atomic_output
+
     trimesh = require("trimesh", "io")
-    trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces, np.int64), process=False).export(str(path))
+    with atomic_output(path, "mesh file") as tmp:
+        trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces, np.int64), process=False).export(str(tmp))
 
 
 def dem_from_mesh_file(path, resolution: float, *, tile=(1, 1), pitch=None, bounds=None) -> DemLayers:
     """Read a mesh file, optionally tile it ``tile`` = (nx, ny) times, and rasterise its top surface.
 
-    A 3 x 3 NIST stepfield: ``dem_from_mesh_file("stepfield.dae", 0.02, tile=(3, 3))``.
+    A 3 x 3 NIST stepfield: ``dem_from_mesh_file("stepfield.dae", 0.02, tile=(3, 3))``. Tiles
+    overlap by `terrain.meshes.JUNCTION_OVERLAP` and the seams left by notched tiles are closed
+    (`terrain.meshes.close_junctions`), so the tiles abut as in an arena.
     """
     vertices, faces = load_mesh(path)
     nx, ny = tile
+    junctions = None
     if (nx, ny) != (1, 1):
+        junctions = tile_junctions(vertices, nx, ny, pitch)
         vertices, faces = tile_mesh(vertices, faces, nx, ny, pitch)
     try:
-        return dem_from_mesh(vertices, faces, resolution, bounds=bounds)
+        layers = dem_from_mesh(vertices, faces, resolution, bounds=bounds)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
+    return layers if junctions is None else close_junctions(layers, *junctions)
