@@ -75,10 +75,13 @@ def cast_vertical(vertices, faces, origin, rows: int, cols: int, resolution: flo
     acc = np.full(rows * cols, np.inf if lowest else -np.inf)
     if len(tri):
         # cell-index bounding box of each triangle
-        jlo = np.clip(np.ceil((tri[:, :, 0].min(1) - ox) / res - 1e-9), 0, cols).astype(np.int64)
-        jhi = np.clip(np.floor((tri[:, :, 0].max(1) - ox) / res + 1e-9), -1, cols - 1).astype(np.int64)
-        ilo = np.clip(np.ceil((tri[:, :, 1].min(1) - oy) / res - 1e-9), 0, rows).astype(np.int64)
-        ihi = np.clip(np.floor((tri[:, :, 1].max(1) - oy) / res + 1e-9), -1, rows - 1).astype(np.int64)
+        # a centre up to EDGE_TOLERANCE outside a triangle still hits it: two meshes (or two tiles)
+        # that meet only to float32 precision leave no line of missed rays along their seam
+        tol = EDGE_TOLERANCE
+        jlo = np.clip(np.ceil((tri[:, :, 0].min(1) - tol - ox) / res), 0, cols).astype(np.int64)
+        jhi = np.clip(np.floor((tri[:, :, 0].max(1) + tol - ox) / res), -1, cols - 1).astype(np.int64)
+        ilo = np.clip(np.ceil((tri[:, :, 1].min(1) - tol - oy) / res), 0, rows).astype(np.int64)
+        ihi = np.clip(np.floor((tri[:, :, 1].max(1) + tol - oy) / res), -1, rows - 1).astype(np.int64)
         nj = np.maximum(jhi - jlo + 1, 0)
         ni = np.maximum(ihi - ilo + 1, 0)
         npair = nj * ni
@@ -98,6 +101,9 @@ def cast_vertical(vertices, faces, origin, rows: int, cols: int, resolution: flo
     return out
 
 
+EDGE_TOLERANCE = 1e-6  # m; float32 vertices of a 1 m tile are exact to about 6e-8 m
+
+
 def _cast_chunk(tri, jlo, ilo, nj, npair, ox, oy, res, cols, acc, lowest):
     owner = np.repeat(np.arange(len(tri)), npair)
     local = np.arange(owner.size) - np.repeat(np.cumsum(npair) - npair, npair)
@@ -111,8 +117,11 @@ def _cast_chunk(tri, jlo, ilo, nj, npair, ox, oy, res, cols, acc, lowest):
     l1 = ((b[:, 1] - c[:, 1]) * (px - c[:, 0]) + (c[:, 0] - b[:, 0]) * (py - c[:, 1])) / d
     l2 = ((c[:, 1] - a[:, 1]) * (px - c[:, 0]) + (a[:, 0] - c[:, 0]) * (py - c[:, 1])) / d
     l3 = 1.0 - l1 - l2
-    eps = -1e-9
-    inside = (l1 >= eps) & (l2 >= eps) & (l3 >= eps)
+    # EDGE_TOLERANCE in barycentric units: distance to an edge = l * (twice the area / edge length)
+    area2 = np.abs(d)
+    edges = np.stack([np.hypot(*(b - c)[:, :2].T), np.hypot(*(c - a)[:, :2].T), np.hypot(*(a - b)[:, :2].T)])
+    eps = -EDGE_TOLERANCE * edges / np.maximum(area2, 1e-300)
+    inside = (l1 >= eps[0]) & (l2 >= eps[1]) & (l3 >= eps[2])
     z = l1 * a[:, 2] + l2 * b[:, 2] + l3 * c[:, 2]
     flat = (i * cols + j)[inside]
     if lowest:
