@@ -606,9 +606,8 @@ def test_notched_nist_tiles_have_their_junction_seam_closed(shared_data):
     t, filled = layers.terrain, layers.filled
     xs, ys = t.xy_grid()
     near = (np.abs(xs[..., None] - xs_j).min(-1) <= r) | (np.abs(ys[..., None] - ys_j).min(-1) <= r)
-    # before: 92 unknown cells along the junctions; now only where the tile's own seam (y = 0 of
-    # each tile, a line of unknown cells inside the mesh) crosses them, with no ground on either side
-    assert np.isnan(t.heights[near]).sum() <= 4
+    # before: 92 unknown cells along the junctions (and 108 along a float32 seam inside the tiles)
+    assert not np.isnan(t.heights[near]).any() and not np.isnan(t.heights).any()
     assert filled.sum() > 50 and near[filled].all() and (layers.counts[filled] == 0).all()
     checked = 0
     for x_j in xs_j:  # a filled cell of a vertical seam lies between the known cells beside the band
