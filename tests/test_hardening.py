@@ -85,7 +85,7 @@ def test_every_quoted_value_is_truncated():
     assert len(quote(10**5000)) <= 60  # beyond Python's int-to-str limit: no ValueError
 
 
-@pytest.mark.parametrize("increment", ["1.0e-300", "1.0e-7", "0.001"])
+@pytest.mark.parametrize("increment", ["1.0e-300", "1.0e-7", "1e-7", "0.001"])  # 1e-7: a number, not text
 def test_tiny_flipper_increment_is_refused(increment):
     text = TALOS.replace("increment_deg: 2.0", f"increment_deg: {increment}", 1)
     assert text != TALOS

@@ -7,6 +7,8 @@ recursion limit). Every YAML tracktrav reads goes through `load_yaml`.
 
 from __future__ import annotations
 
+import re
+
 import yaml
 
 from .errors import InputError
@@ -33,6 +35,11 @@ class _BoundedLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+
+# YAML 1.1 (PyYAML) reads 1e-7 as text, since its floats need a dot; YAML 1.2 and people read a number
+_BoundedLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789"))
 
 
 def load_yaml(text, where: str):
