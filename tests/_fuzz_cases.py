@@ -102,6 +102,32 @@ def _huge_header_npz(path: Path) -> None:
             z.writestr(f"{key}.npy", buf.getvalue())
 
 
+MODEL_DAMAGE = {
+    "coef_cut": lambda d: d["coef"].__setitem__("G", d["coef"]["G"][:3]),
+    "coef_missing": lambda d: d["coef"].pop("A"),
+    "spread_cut": lambda d: d["spread_coef"].__setitem__("O", d["spread_coef"]["O"][:5]),
+    "target_unknown": lambda d: d["targets"].append("Z"),
+    "scales_zero": lambda d: d["scales"].__setitem__("roughness", 0),
+    "coef_text": lambda d: d["coef"].__setitem__("G", ["a"] * len(d["coef"]["G"])),
+    "powers_cut": lambda d: d.__setitem__("powers", d["powers"][:4]),
+    "trend_missing": lambda d: d["trend"].pop("G"),
+}
+
+
+def _damaged_models(folder: Path) -> None:
+    """A real model (60 quasi-static samples), then one damaged copy per `MODEL_DAMAGE`."""
+    from tracktrav.learn.run import learn
+    from tracktrav.robot import load_robot
+
+    learn(load_robot("talos"), folder / "learnt", 60, method="quasistatic", workers=1, format="csv", chunk_size=30,
+          figure=False)
+    good = json.loads((folder / "learnt" / "model.json").read_text())
+    for name, damage in MODEL_DAMAGE.items():
+        data = json.loads(json.dumps(good))
+        damage(data)
+        (folder / f"model_{name}.json").write_text(json.dumps(data))
+
+
 def make_inputs(folder: Path) -> Path:
     """Write every input file of the catalogue into ``folder``; returns it."""
     from tracktrav.terrain import generators
@@ -146,6 +172,7 @@ def make_inputs(folder: Path) -> Path:
     (folder / "wrong_format.json").write_text(json.dumps({"format_name": "something-else"}))
     (folder / "wrong_version.json").write_text(json.dumps({"format_name": "tracktrav-mobility-model", "version": 99}))
     (folder / "model_missing.json").write_text(json.dumps({"format_name": "tracktrav-mobility-model", "version": 1}))
+    _damaged_models(folder)
     (folder / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 9\n")
     (folder / "good.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n")
     (folder / "vertical.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 2 3\n")
@@ -301,7 +328,7 @@ def cases() -> list[tuple[str, list[str]]]:
     add("learn -o under a file", "learn", "-o", "{in}/afile/ds", "--samples", "30", "--no-figure")
     # predict
     for m in ("missing.json", "folder.yaml", "random.json", "not_json.json", "list.json", "wrong_format.json",
-              "wrong_version.json", "model_missing.json", "empty.json"):
+              "wrong_version.json", "model_missing.json", "empty.json", *(f"model_{k}.json" for k in MODEL_DAMAGE)):
         add(f"predict --model {m}", "predict", DEM, "--model", f"{{in}}/{m}", *XY)
     for opt in ("--x", "--y", "--yaw"):
         for v in ("nan", "inf", "1e308"):
