@@ -18,6 +18,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -128,29 +129,45 @@ SIX_BOGIES_YAML = textwrap.dedent("""\
          increment_deg: 2.0, mass: 1.0}
     """)
 
+# The per-state kernel that `assess` and `assess_many` run (`solve_batch` is its parallel loop):
+# every stage (footprint, support solve, lift, flippers, contacts and centre of mass, costs) with
+# the buffers `new_workspace` sizes from the robot. Called directly, it compiles in about half the
+# time of the whole parallel batch (38 s against 55 s of CPU here), which keeps this test short.
 SIX_BOGIES_SCRIPT = """
 import json, sys
 import numpy as np
-from tracktrav.pipeline import assess, assess_many
+from tracktrav.options import AssessOptions
+from tracktrav.quasistatic import _kernel as K
+from tracktrav.quasistatic.solver import _kernel_options, _vertex_capacity, terrain_grid
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.loading import robot_from_yaml
 from tracktrav.terrain import generators as gen
 
 robot = robot_from_yaml(sys.stdin.read())
-out = {"n_bogie_vars": compile_robot(robot).n_bogie_vars, "plane": [], "rough": []}
+compiled = compile_robot(robot)
+arrays = compiled.arrays
+opts = _kernel_options(robot, AssessOptions())
+nb, nf = compiled.n_bogies, compiled.n_flippers
+
+
+def solve(terrain, x, y, yaw):
+    grid = terrain_grid(terrain)
+    ws = K.new_workspace(arrays, _vertex_capacity(compiled, terrain.resolution))
+    f, bogie, flip = np.empty(K.N_FLOAT), np.empty(nb), np.empty(nf)
+    flag, contacts = np.zeros(nf, np.int8), np.empty((256, 3))
+    status, steps, kept, found = K.solve_state(arrays, grid, x, y, yaw, opts, ws, f, bogie, flip, flag, contacts)
+    return [int(status), float(f[K.Z]), float(f[K.ROLL]), float(f[K.PITCH]), bogie.tolist(), flip.tolist(),
+            [float(f[K.G_COST]), float(f[K.O_COST]), float(f[K.A_COST])]]
+
+
+out = {"n_bogie_vars": compiled.n_bogie_vars, "n_bogies": nb, "plane": [], "rough": []}
 for slope_deg, yaw_deg in ((0.0, 0.0), (12.0, 0.0), (8.0, 180.0)):
     terrain = gen.plane(3.0, 0.05, slope=np.radians(slope_deg))
-    a = assess(terrain, robot, 0.0, 0.0, np.radians(yaw_deg), method="quasistatic")
-    out["plane"].append([slope_deg, yaw_deg, a.z, a.roll, a.pitch, list(map(float, a.bogie_angles)), a.status])
+    out["plane"].append([slope_deg, yaw_deg] + solve(terrain, 0.0, 0.0, np.radians(yaw_deg)))
 rough = gen.rough(3.0, 0.05, roughness=0.04, rng=5)
 rng = np.random.default_rng(2)
-states = np.column_stack([rng.uniform(-0.5, 0.5, 12), rng.uniform(-0.5, 0.5, 12), rng.uniform(-np.pi, np.pi, 12)])
-b = assess_many(rough, robot, states, method="quasistatic")
-for i in range(len(states)):
-    out["rough"].append([float(b.z[i]), float(b.roll[i]), float(b.pitch[i]), list(map(float, b.bogie_angles[i])),
-                         b.status[i]])
-a = assess(rough, robot, 0.1, -0.2, 0.7, method="quasistatic")
-out["single"] = [a.z, a.roll, a.pitch, a.status]
+for x, y, yaw in zip(rng.uniform(-0.5, 0.5, 12), rng.uniform(-0.5, 0.5, 12), rng.uniform(-np.pi, np.pi, 12)):
+    out["rough"].append(solve(rough, x, y, yaw))
 print("RESULT " + json.dumps(out))
 """
 
@@ -165,9 +182,10 @@ def test_six_independent_bogies_under_boundscheck(tmp_path):
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     assert line, proc.stdout[-2000:]
     out = json.loads(line[-1][len("RESULT "):])
-    assert out["n_bogie_vars"] == 6
-    for slope_deg, yaw_deg, z, roll, pitch, bogies, status in out["plane"]:
-        assert status == "rest"
+    assert out["n_bogie_vars"] == 6 and out["n_bogies"] == 6
+    rest = 0  # kernel status S_REST
+    for slope_deg, yaw_deg, status, z, roll, pitch, bogies, flippers, costs in out["plane"]:
+        assert status == rest, (slope_deg, yaw_deg, status)
         slope = np.radians(slope_deg)
         expected_pitch = -slope if yaw_deg == 0 else slope  # facing down the slope at 180 deg
         assert pitch == pytest.approx(expected_pitch, abs=np.radians(0.05)), (slope_deg, yaw_deg)
@@ -175,12 +193,14 @@ def test_six_independent_bogies_under_boundscheck(tmp_path):
         np.testing.assert_allclose(bogies, 0.0, atol=1e-3)
         # every track bottom (0.06 m below the base frame) on the plane
         assert z == pytest.approx(0.06 / np.cos(slope), abs=5e-4)
+        assert np.isfinite(flippers).all() and np.isfinite(costs).all()
     assert len(out["rough"]) == 12
-    for z, roll, pitch, bogies, status in out["rough"]:
-        assert status in ("rest", "not_converged", "tipped_over")
-        assert np.isfinite([z, roll, pitch, *bogies]).all()
+    results = (0, 1, 2)  # rest, not converged, tipped over
+    for status, z, roll, pitch, bogies, flippers, costs in out["rough"]:
+        assert status in results, status
+        assert np.isfinite([z, roll, pitch, *bogies, *flippers]).all()
         assert np.all(np.abs(bogies) <= np.radians(15) + 1e-9)
-    assert np.isfinite(out["single"][:3]).all()
+    assert sum(r[0] == rest for r in out["rough"]) >= 9
 
 
 # ----------------------------------------------------------------------- (c) the stepfield
@@ -205,7 +225,6 @@ def inside_depth(robot, state, points) -> np.ndarray:
     return depth
 
 
-@pytest.mark.slow
 def test_no_stepfield_vertex_inside_the_chassis_or_tracks(talos, shared_data):
     path = shared_data / "nist" / "stepfield.dae"
     if not path.is_file():
@@ -229,14 +248,9 @@ def test_no_stepfield_vertex_inside_the_chassis_or_tracks(talos, shared_data):
         near = vertices[np.hypot(vertices[:, 0] - x, vertices[:, 1] - y) <= talos.reach]
         near = near[np.isfinite(near[:, 2])]
 
-        class Pose:  # the fields `inside_depth` reads
-            pass
-
-        s = Pose()
-        s.x, s.y, s.yaw = x, y, yaw
-        s.z, s.roll, s.pitch = batch.z[i], batch.roll[i], batch.pitch[i]
-        s.bogie_angles, s.flipper_angles = batch.bogie_angles[i], batch.flipper_angles[i]
-        d = inside_depth(talos, s, near)
+        pose = SimpleNamespace(x=x, y=y, yaw=yaw, z=batch.z[i], roll=batch.roll[i], pitch=batch.pitch[i],
+                               bogie_angles=batch.bogie_angles[i], flipper_angles=batch.flipper_angles[i])
+        d = inside_depth(talos, pose, near)
         worst = max(worst, float(d.max()))
         assert d.max() <= 1e-6, (f"state {i} (x={x:.3f}, y={y:.3f}, yaw={np.degrees(yaw):.1f} deg, "
                                  f"{batch.status[i]}): a DEM vertex {d.max() * 1e3:.3f} mm inside the base")

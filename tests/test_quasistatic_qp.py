@@ -4,11 +4,17 @@ infeasible problems reported as such."""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from tracktrav.quasistatic._qp import CAPPED, INFEASIBLE, OK, solve_qp
+from tracktrav.quasistatic._qp import INFEASIBLE, OK, solve_qp
 
 
 def run_qp(h, g, A, b, m=None, warm=()):
@@ -124,15 +130,50 @@ def test_an_infeasible_problem_says_so(A, b):
     assert status == INFEASIBLE
 
 
-def test_random_infeasible_problems():
-    """Rows that contradict each other (a.x >= c and -a.x >= -c + 1) on top of random feasible ones."""
-    rng = np.random.default_rng(5)
-    for _ in range(50):
-        h, g, A, b, _ = random_feasible_qp(rng)
-        a = rng.normal(size=len(h))
-        c = rng.normal()
-        A2 = np.vstack([A, a, -a])
-        b2 = np.concatenate([b, [c, -c + rng.uniform(0.1, 2.0)]])
-        status, _, _, _ = run_qp(h, g, A2, b2)
-        assert status in (INFEASIBLE,), status
-    assert CAPPED != INFEASIBLE != OK
+BOUNDSCHECKED_SCRIPT = """
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_quasistatic_qp import random_feasible_qp, run_qp
+from tracktrav.quasistatic._qp import INFEASIBLE, OK
+
+out = {"feasible": [], "infeasible": []}
+rng = np.random.default_rng(20241215)
+for trial in range(240):
+    h, g, A, b, _ = random_feasible_qp(rng)
+    try:
+        out["feasible"].append(int(run_qp(h, g, A, b)[0] == OK))
+    except IndexError as exc:
+        out["feasible"].append(f"trial {trial} (n={len(h)}, m={len(b)}): IndexError {exc}")
+rng = np.random.default_rng(5)
+for trial in range(50):
+    # rows that contradict each other (a.x >= c and a.x <= c - d, d > 0) on top of random feasible ones
+    h, g, A, b, _ = random_feasible_qp(rng)
+    a = rng.normal(size=len(h))
+    c = rng.normal()
+    A2 = np.vstack([A, a, -a])
+    b2 = np.concatenate([b, [c, -c + rng.uniform(0.1, 2.0)]])
+    try:
+        out["infeasible"].append(int(run_qp(h, g, A2, b2)[0] == INFEASIBLE))
+    except IndexError as exc:
+        out["infeasible"].append(f"trial {trial} (n={len(h)}, m={len(b2)}): IndexError {exc}")
+print("RESULT " + json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_random_problems_under_boundscheck(tmp_path):
+    """Random feasible and infeasible problems with NUMBA_BOUNDSCHECK=1 (compiled afresh in a
+    subprocess): no buffer overrun (an overrun without the check corrupts memory and can abort the
+    test process), every feasible problem OK and every infeasible one INFEASIBLE."""
+    tests = Path(__file__).resolve().parent
+    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"),
+               PYTHONPATH=os.pathsep.join([str(tests.parent / "src"), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-c", BOUNDSCHECKED_SCRIPT, str(tests)], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads([ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")][-1][len("RESULT "):])
+    for kind in ("feasible", "infeasible"):
+        overruns = [r for r in out[kind] if isinstance(r, str)]
+        assert not overruns, f"{kind}: {len(overruns)} of {len(out[kind])} problems overrun a buffer: {overruns[:5]}"
+        assert all(out[kind]), f"{kind}: {out[kind].count(0)} problems got the wrong status"

@@ -123,7 +123,8 @@ def test_quaternion_of_half_turns_about_any_axis():
     errors = {}
     for axis in axes:
         R = axis_angle(axis, math.pi)
-        errors[tuple(float(v) for v in np.round(axis, 3))] = float(np.abs(matrix_from_quat(quat_from_matrix(R)) - R).max())
+        key = tuple(float(v) for v in np.round(axis, 3))
+        errors[key] = float(np.abs(matrix_from_quat(quat_from_matrix(R)) - R).max())
     bad = {k: v for k, v in errors.items() if v > 1e-9}
     assert not bad, f"{len(bad)} of {len(axes)} half-turns come back wrong (axis: max |dR|): {bad}"
 

@@ -252,7 +252,7 @@ class BatchAssessment:
         self.com[i] = a.com
         self.converged[i] = a.converged
         self.steps[i] = a.steps
-        self.valid[i] = True
+        self.valid[i] = a.status != "left_terrain"  # a robot off the terrain has no costs to trust
         self.reason[i] = a.reason
         self.status[i] = a.status
         self.contacts[i] = a.contacts

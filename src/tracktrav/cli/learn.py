@@ -10,6 +10,8 @@ from pathlib import Path
 
 import typer
 
+from ._state import check_coordinate, check_yaw_deg
+
 
 def _console():
     from rich.console import Console
@@ -41,6 +43,8 @@ def register(app: typer.Typer) -> None:
         data_format: str = typer.Option("parquet", "--format", help="parquet or csv"),
         chunk: int = typer.Option(100, "--chunk", help="samples per written chunk"),
         figure: bool = typer.Option(True, "--figure/--no-figure", help="write fig9.png (needs the viz extra)"),
+        repair: bool = typer.Option(False, "--repair", help="move unreadable chunks into damaged/ and recompute "
+                                    "their rows"),
     ):
         """Learn the robot's mobility: assess it on random patches, regress G, O, A and flipper angles."""
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -63,7 +67,7 @@ def register(app: typer.Typer) -> None:
 
             result = learn(model, output, samples, method=method, engine=engine, address=address, workers=workers,
                            seed=seed, sampler=sampler, ranges=ranges, resolution=resolution, format=data_format,
-                           chunk_size=chunk, figure=figure, progress=progress)
+                           chunk_size=chunk, figure=figure, repair=repair, progress=progress)
         s = result.stats
         rate = (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s; after the first chunk's warm-up of "
                 f"{s.first_chunk_seconds:.1f} s: {s.steady_samples_per_s:.1f} samples/s") if s.written else ""
@@ -83,9 +87,9 @@ def register(app: typer.Typer) -> None:
     def predict_command(
         terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format `terrain import` reads)"),
         model_file: Path = typer.Option(..., "--model", help="model.json written by `tracktrav learn`"),
-        x: float = typer.Option(..., "--x", help="x of the state, m (world)"),
-        y: float = typer.Option(..., "--y", help="y of the state, m (world)"),
-        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the state, degrees"),
+        x: float = typer.Option(..., "--x", help="x of the state, m (world)", callback=check_coordinate),
+        y: float = typer.Option(..., "--y", help="y of the state, m (world)", callback=check_coordinate),
+        yaw: float = typer.Option(0.0, "--yaw", help="yaw of the state, degrees", callback=check_yaw_deg),
         robot: str = typer.Option(None, "--robot", help="check the model was trained for this robot"),
         as_json: bool = typer.Option(False, "--json", help="print exactly one JSON object on stdout"),
     ):

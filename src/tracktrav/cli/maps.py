@@ -11,6 +11,8 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError, MissingExtraError
+from .._files import check_output_path
+from ._state import check_coordinate, check_yaw_deg
 
 
 def _load(terrain_path: Path, robot: str):
@@ -58,8 +60,7 @@ def map_command(
 
     if output.suffix.lower() != ".npz":
         raise InputError(f"output {output} must be a .npz file (OUT.tif and PNGs are written beside it)")
-    if not output.parent.exists():
-        raise InputError(f"output folder {output.parent} does not exist")
+    check_output_path(output, "output")
     mapping = _check_ros_outputs(bag, ros, nav2, nav2_layer, lethal, invalid, stamp)
     t, r = _load(terrain, robot)
     checkpoint = Checkpoint.beside(output) if method == "physics" else None
@@ -153,9 +154,9 @@ def _fmt(v, digits=3) -> str:
 def arcs_command(
     terrain: Path = typer.Argument(..., help="DEM file (.npz, or any format tracktrav reads)"),
     robot: str = typer.Option(..., "--robot", help="preset name or robot .yaml file"),
-    x: float = typer.Option(..., "--x", help="start x, m"),
-    y: float = typer.Option(..., "--y", help="start y, m"),
-    yaw_deg: float = typer.Option(..., "--yaw", help="start heading, degrees"),
+    x: float = typer.Option(..., "--x", help="start x, m", callback=check_coordinate),
+    y: float = typer.Option(..., "--y", help="start y, m", callback=check_coordinate),
+    yaw_deg: float = typer.Option(..., "--yaw", help="start heading, degrees", callback=check_yaw_deg),
     arcs: int = typer.Option(9, "--arcs", help="number of arcs"),
     length: float = typer.Option(2.0, help="arc length, m"),
     curvature: tuple[float, float] = typer.Option((-1.0, 1.0), help="curvature range KMIN KMAX, 1/m "
@@ -171,6 +172,8 @@ def arcs_command(
 
     if png is not None and png.suffix.lower() != ".png":
         raise InputError(f"--png {png} must be a .png file")
+    if png is not None:
+        check_output_path(png, "--png")
     t, r = _load(terrain, robot)
     fan = candidate_arcs(t, r, x, y, math.radians(yaw_deg), arcs=arcs, length=length, curvature=curvature,
                          step=step, method=method, workers=workers)

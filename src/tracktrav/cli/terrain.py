@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from .._files import check_output_path
 from ..terrain import generators
 
 app = typer.Typer(no_args_is_help=True, help="Make, import and inspect terrains (DEMs).")
@@ -34,6 +35,9 @@ def make(
     seed: int = typer.Option(0, help="random seed (rough)"),
 ):
     """Generate a synthetic terrain and write it as a DEM."""
+    for name, value in (("--slope", slope_deg), ("--aspect", aspect_deg), ("--direction", direction_deg)):
+        if not -360 <= value <= 360:  # NaN fails too
+            raise typer.BadParameter(f"must be an angle in [-360, 360] degrees, got {value:g}", param_hint=name)
     common = dict(size=size, resolution=resolution)
     direction = math.radians(direction_deg)
     params = {
@@ -45,6 +49,7 @@ def make(
         "ditch": dict(width=width, depth=0.2 if depth is None else depth, position=position, direction=direction),
         "gap": dict(width=width, depth=1.0 if depth is None else depth, position=position, direction=direction),
     }.get(kind, {})
+    check_output_path(output, "output")  # before the work, not after it
     terrain = generators.make(kind, **common, **params)
     terrain.save(output)
     rows, cols = terrain.shape
@@ -110,7 +115,8 @@ def import_(
                                              "3x4/4x4) or a YAML/JSON file"),
     transform_key: str = typer.Option(None, "--key", help="key of the matrix in the --transform file "
                                                           "(e.g. T_base_link__os_sensor)"),
-    poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp"),
+    poses: Path = typer.Option(None, help="cloud: CSV of poses (stamp, T00..T23); use the one nearest --stamp. "
+                                          "With --transform they are the base's poses: world = pose x transform"),
     stamp: float = typer.Option(None, help="time of the scan, s (with --poses); bag: take the message nearest it"),
     max_gap: float = typer.Option(None, help="largest accepted time to the nearest pose, s"),
     crop: str = typer.Option(None, help="cloud: keep x_min,x_max,y_min,y_max[,z_min,z_max] (m, after the transform)"),
@@ -143,13 +149,17 @@ def import_(
     from ..terrain.io import save_terrain
     from ..terrain.io.importer import import_terrain, source_kind
     from ..terrain.io.ros.bags import is_bag
-    from ..terrain.io.transforms import pose_at_stamp, transform_from_text
+    from ..terrain.io.transforms import compose_transforms, pose_at_stamp, transform_from_text
 
     if resolution <= 0:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
+    if not 0 < svm_nu <= 1 or not 0 < svm_sigma < 1e3 or svm_max_points < 1:  # checked even when unused
+        raise InputError(f"--svm-nu must be in (0, 1], --svm-sigma in (0, 1000) m and --svm-max-points >= 1, got "
+                         f"{svm_nu:g}, {svm_sigma:g}, {svm_max_points}")
     out_suffix = output.suffix.lower()
     if out_suffix not in (".npz", ".tif", ".tiff"):
         raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
+    check_output_path(output, "output")
     picked = None
     if is_bag(source):
         picked, kind = _pick_bag_message(source, topic, layer, index, stamp, poses)
@@ -161,8 +171,6 @@ def import_(
             raise InputError(f"{', '.join(given)}: for ROS bags only (.bag, a ROS 2 folder, .mcap); {source.name} is not one")
         kind = source_kind(source)
     matrix = None
-    if transform is not None and poses is not None:
-        raise InputError("give either --transform or --poses, not both")
     if transform_key is not None and transform is None:
         raise InputError("--key names a matrix in a --transform file; give --transform FILE too")
     if transform is not None:
@@ -170,7 +178,10 @@ def import_(
     if poses is not None:
         if stamp is None:
             raise InputError("--poses needs --stamp (the scan's time, s)")
-        matrix = pose_at_stamp(poses, stamp, max_gap)
+        pose = pose_at_stamp(poses, stamp, max_gap)
+        # a log of base poses and the sensor's calibration: sensor -> base (calibration), then
+        # base -> world (pose); alone, the poses are the sensor's
+        matrix = pose if matrix is None else compose_transforms(pose, matrix)
     elif stamp is not None:
         raise InputError("--stamp needs --poses (a CSV of stamp, T00..T23)")
     options = {}
@@ -298,9 +309,9 @@ def show(
     from ..terrain.io import load_dem_layers
     from ..terrain.summary import terrain_summary
 
-    if window <= 0:
-        raise InputError(f"--window must be > 0 m, got {window:g}")
-    if resolution is not None and resolution <= 0:
+    if not 0 < window <= 1e6:  # NaN fails too; 1e308 would overflow the window count
+        raise InputError(f"--window must be > 0 m and <= 1e6 m, got {window:g}")
+    if resolution is not None and not 0 < resolution <= 1e4:
         raise InputError(f"--resolution must be > 0 m, got {resolution:g}")
     from ..terrain.io.ros.bags import is_bag
 
@@ -328,6 +339,7 @@ def show(
             png = Path(f"{dem.stem}{topic.replace('/', '_')}.png")
         elif png is None:
             png = dem.with_name(dem.stem + ("_relief.png" if dem.suffix.lower() == ".png" else ".png"))
+        check_output_path(png, "--png")
         from ..viz.relief import save_relief_png
 
         save_relief_png(terrain, png, title=f"{dem.name}: {info['rows']} x {info['cols']} cells at {info['resolution']:g} m")

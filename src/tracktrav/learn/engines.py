@@ -104,7 +104,10 @@ class LocalEngine(Engine):
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+            from .._procs import die_with_parent
+
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=die_with_parent, initargs=(os.getpid(),))
 
     def _submit(self, task, specs):
         if self._pool is None:
@@ -179,6 +182,16 @@ class RayEngine(Engine):
         if self._started and self.ray.is_initialized():
             self.ray.shutdown()
         self._started = False
+
+
+def check_engine(name: str, workers=None, address: str | None = None) -> None:
+    """Validate an engine's arguments without starting anything (`make_engine` starts it)."""
+    if name not in ENGINES:
+        raise InputError(f"unknown engine {name!r}; expected one of {', '.join(ENGINES)}")
+    if name == "local" and address:
+        raise InputError("--address applies to the ray engine only; drop it or use --engine ray")
+    if workers is not None:
+        check_workers(workers)
 
 
 def make_engine(name: str, workers=None, address: str | None = None) -> Engine:

@@ -26,12 +26,17 @@ FORMAT = "tracktrav-costmap-1"
 
 def save_costmap(costmap, path) -> Path:
     """Write ``costmap`` to ``path`` by suffix: `.npz` or `.tif`/`.tiff` (needs rasterio, the io extra)."""
+    from .._files import atomic_output
+
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        write_npz(costmap, path)
+        with atomic_output(path, "cost map") as tmp:  # never overwrite the previous map in place
+            write_npz(costmap, tmp)
     elif suffix in (".tif", ".tiff"):
-        write_geotiff(costmap, path)
+        require("rasterio", "io")
+        with atomic_output(path, "cost map") as tmp:
+            write_geotiff(costmap, tmp)
     else:
         raise InputError(f"cannot write a cost map to {path}: unsupported format {suffix or '(none)'}; "
                          f"expected .npz or .tif")
@@ -60,6 +65,8 @@ def load_costmap(path):
     path = Path(path)
     if not path.exists():
         raise InputError(f"cost map file {path} does not exist")
+    if not path.is_file():
+        raise InputError(f"cost map file {path} is a folder, not a file")
     if path.suffix.lower() != ".npz":
         raise InputError(f"cost map file {path}: unsupported format {path.suffix or '(none)'}; expected .npz")
     try:
@@ -80,7 +87,9 @@ def load_costmap(path):
     except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(f"{path} is not a readable cost map .npz ({exc})") from None
+        from .._checks import npz_failure_reason
+
+        raise InputError(f"{path} is not a readable cost map .npz ({npz_failure_reason(path, exc)})") from None
 
 
 def geotiff_bands(costmap) -> list[tuple[str, np.ndarray]]:

@@ -66,6 +66,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
     reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw, bogies0)
     where = {"x": float(x), "y": float(y), "yaw_deg": float(np.degrees(yaw))}
     settled = settle(scene, options, where)
+    off_patch = _off_patch(scene, patch, robot, h_range)
     t1 = time.perf_counter()
 
     m, d = scene.model, scene.data
@@ -86,7 +87,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         bid = scene.body_ids[body]
         underside[mask] = points[mask] @ d.xmat[bid].reshape(3, 3).T + d.xpos[bid]
     stages = _stages(scene, patch, settled, art, options.timestep)
-    status, reason = _status(settled, roll, pitch, float(position[2]), terrain, options)
+    status, reason = _status(settled, roll, pitch, float(position[2]), terrain, off_patch)
     return StableState(
         x=float(position[0]), y=float(position[1]), z=float(position[2]), roll=roll, pitch=pitch, yaw=yaw_final,
         dx=float(position[0] - x), dy=float(position[1] - y), dyaw=float(wrap_angle(yaw_final - yaw)),
@@ -105,8 +106,10 @@ TIP_ANGLE = np.radians(75.0)
 FALL_DEPTH = 0.3
 
 
-def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, options) -> tuple[str, str]:
+def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_patch: str) -> tuple[str, str]:
     """(status, reason) of a physics settle (see `tracktrav.result.STATUSES`)."""
+    if off_patch:
+        return "left_terrain", f"left the terrain: {off_patch}"
     if max(abs(roll), abs(pitch)) > TIP_ANGLE:
         return "tipped_over", (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
                                f"(limit {np.degrees(TIP_ANGLE):.0f} deg)")
@@ -115,6 +118,22 @@ def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, opti
     if not settled.converged:
         return "not_converged", f"not converged: still moving after {settled.steps} steps (the cap)"
     return "rest", ""
+
+
+def _off_patch(scene, patch, robot: RobotModel, h_range: float) -> str:
+    """Why the settled chassis is off the simulated patch ("" when it is on it): it fell through the
+    terrain (below its lowest cell by more than half the robot's reach), flew above it, or slid
+    beyond its edge. MuJoCo raises no warning for these."""
+    cx, cy, cz = scene.data.xpos[scene.chassis_body]
+    half = (patch.heights_local.shape[0] - 1) / 2 * patch.terrain.resolution
+    if not (np.isfinite(cz) and cz >= -0.5 * robot.reach):
+        return f"the robot fell through the terrain (chassis {-cz:.3g} m below its lowest cell)"
+    if cz > h_range + 5 * robot.reach:
+        return f"the robot left the terrain upwards (chassis {cz - h_range:.3g} m above it)"
+    if max(abs(cx), abs(cy)) > half:
+        return (f"the robot slid off the simulated patch ({max(abs(cx), abs(cy)):.3g} m from its centre, "
+                f"half-size {half:.3g} m)")
+    return ""
 
 
 def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import check_finite_float, check_positive
+from .._checks import check_finite_float, check_memory, check_positive
 from ..errors import InputError
 from .clouds import DemLayers
 from .dem import Terrain
@@ -75,10 +75,13 @@ def cast_vertical(vertices, faces, origin, rows: int, cols: int, resolution: flo
     acc = np.full(rows * cols, np.inf if lowest else -np.inf)
     if len(tri):
         # cell-index bounding box of each triangle
-        jlo = np.clip(np.ceil((tri[:, :, 0].min(1) - ox) / res - 1e-9), 0, cols).astype(np.int64)
-        jhi = np.clip(np.floor((tri[:, :, 0].max(1) - ox) / res + 1e-9), -1, cols - 1).astype(np.int64)
-        ilo = np.clip(np.ceil((tri[:, :, 1].min(1) - oy) / res - 1e-9), 0, rows).astype(np.int64)
-        ihi = np.clip(np.floor((tri[:, :, 1].max(1) - oy) / res + 1e-9), -1, rows - 1).astype(np.int64)
+        # a centre up to EDGE_TOLERANCE outside a triangle still hits it: two meshes (or two tiles)
+        # that meet only to float32 precision leave no line of missed rays along their seam
+        tol = EDGE_TOLERANCE
+        jlo = np.clip(np.ceil((tri[:, :, 0].min(1) - tol - ox) / res), 0, cols).astype(np.int64)
+        jhi = np.clip(np.floor((tri[:, :, 0].max(1) + tol - ox) / res), -1, cols - 1).astype(np.int64)
+        ilo = np.clip(np.ceil((tri[:, :, 1].min(1) - tol - oy) / res), 0, rows).astype(np.int64)
+        ihi = np.clip(np.floor((tri[:, :, 1].max(1) + tol - oy) / res), -1, rows - 1).astype(np.int64)
         nj = np.maximum(jhi - jlo + 1, 0)
         ni = np.maximum(ihi - ilo + 1, 0)
         npair = nj * ni
@@ -98,6 +101,9 @@ def cast_vertical(vertices, faces, origin, rows: int, cols: int, resolution: flo
     return out
 
 
+EDGE_TOLERANCE = 1e-6  # m; float32 vertices of a 1 m tile are exact to about 6e-8 m
+
+
 def _cast_chunk(tri, jlo, ilo, nj, npair, ox, oy, res, cols, acc, lowest):
     owner = np.repeat(np.arange(len(tri)), npair)
     local = np.arange(owner.size) - np.repeat(np.cumsum(npair) - npair, npair)
@@ -111,8 +117,11 @@ def _cast_chunk(tri, jlo, ilo, nj, npair, ox, oy, res, cols, acc, lowest):
     l1 = ((b[:, 1] - c[:, 1]) * (px - c[:, 0]) + (c[:, 0] - b[:, 0]) * (py - c[:, 1])) / d
     l2 = ((c[:, 1] - a[:, 1]) * (px - c[:, 0]) + (a[:, 0] - c[:, 0]) * (py - c[:, 1])) / d
     l3 = 1.0 - l1 - l2
-    eps = -1e-9
-    inside = (l1 >= eps) & (l2 >= eps) & (l3 >= eps)
+    # EDGE_TOLERANCE in barycentric units: distance to an edge = l * (twice the area / edge length)
+    area2 = np.abs(d)
+    edges = np.stack([np.hypot(*(b - c)[:, :2].T), np.hypot(*(c - a)[:, :2].T), np.hypot(*(a - b)[:, :2].T)])
+    eps = -EDGE_TOLERANCE * edges / np.maximum(area2, 1e-300)
+    inside = (l1 >= eps[0]) & (l2 >= eps[1]) & (l3 >= eps[2])
     z = l1 * a[:, 2] + l2 * b[:, 2] + l3 * c[:, 2]
     flat = (i * cols + j)[inside]
     if lowest:
@@ -213,6 +222,10 @@ def place_meshes(meshes) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(all_v), np.concatenate(all_f)
 
 
+MAX_TILES = 10_000
+JUNCTION_OVERLAP = 1e-4  # m; far above float32 vertex precision (~1e-7 m at 1 m), far below any cell
+
+
 def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray, np.ndarray]:
     """Repeat a mesh tile on an ``nx`` x ``ny`` grid, centred where the tile was.
 
@@ -222,7 +235,10 @@ def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray
     nx, ny : int >= 1
         Tiles along x and y.
     pitch : float or (float, float), optional
-        Spacing of the tiles, metres; default the tile's xy footprint (tiles touch).
+        Spacing of the tiles, metres; default the tile's xy footprint less `JUNCTION_OVERLAP`, so
+        neighbouring tiles overlap by 0.1 mm and abut: with the exact footprint the two edges of a
+        junction meet only to float32 precision and a ray cast on the seam can miss both (a line
+        of unknown cells along every junction, as the NIST tiles showed).
 
     Returns
     -------
@@ -232,11 +248,65 @@ def tile_mesh(vertices, faces, nx: int, ny: int, pitch=None) -> tuple[np.ndarray
     nx, ny = int(nx), int(ny)
     if nx < 1 or ny < 1:
         raise InputError(f"tiling must be at least 1x1, got {nx}x{ny}")
-    if pitch is None:
-        px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0)
-    else:
-        pp = np.broadcast_to(np.asarray(pitch, dtype=float), (2,))
-        px, py = (check_positive(q, "tile pitch") for q in pp)
+    if nx * ny > MAX_TILES:
+        raise InputError(f"tiling {nx}x{ny} makes {nx * ny} tiles; at most {MAX_TILES} are allowed")
+    # the copies, their faces and the rasteriser's per-triangle arrays
+    check_memory(nx * ny * (v.nbytes + f.nbytes) * 8, f"tiling {nx}x{ny} of a {len(f)}-triangle mesh",
+                 "use fewer tiles")
+    px, py = _tile_pitch(v, pitch)
     items = [(v, f, ((a - (nx - 1) / 2) * px, (b - (ny - 1) / 2) * py, 0.0, 0.0))
              for b in range(ny) for a in range(nx)]
     return place_meshes(items)
+
+
+def _tile_pitch(v: np.ndarray, pitch) -> tuple[float, float]:
+    if pitch is None:
+        px, py = v[:, :2].max(axis=0) - v[:, :2].min(axis=0) - JUNCTION_OVERLAP
+        return float(px), float(py)
+    pp = np.broadcast_to(np.asarray(pitch, dtype=float), (2,))
+    px, py = (check_positive(q, "tile pitch") for q in pp)
+    if max(px, py) > 1e4:
+        raise InputError(f"tile pitch must be at most 1e4 m, got {max(px, py):g}")
+    return px, py
+
+
+def tile_junctions(vertices, nx: int, ny: int, pitch=None) -> tuple[np.ndarray, np.ndarray]:
+    """Where the tiles of `tile_mesh` meet: x of the nx - 1 junctions between columns of tiles and
+    y of the ny - 1 between rows, metres (midway between one tile's edge and the next one's)."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    px, py = _tile_pitch(v, pitch)
+    lo, hi = v[:, :2].min(axis=0), v[:, :2].max(axis=0)
+    xs = [((a - (nx - 1) / 2) * px + hi[0] + (a + 1 - (nx - 1) / 2) * px + lo[0]) / 2 for a in range(int(nx) - 1)]
+    ys = [((b - (ny - 1) / 2) * py + hi[1] + (b + 1 - (ny - 1) / 2) * py + lo[1]) / 2 for b in range(int(ny) - 1)]
+    return np.array(xs), np.array(ys)
+
+
+def close_junctions(layers: DemLayers, xs, ys) -> DemLayers:
+    """Fill the unknown cells within one cell of the tile junctions at ``xs`` (vertical lines) and
+    ``ys`` (horizontal lines), linearly between the known cells just beside that band.
+
+    A tile whose corners are notched (NIST's elevated ramps: one half of a side 5 mm proud of the
+    other) leaves a seam narrower than a cell where it meets the next tile; no real gap is that
+    narrow. Only cells with known ground on both sides of the junction are filled, and they are
+    marked in ``filled`` (their ``counts`` stay 0).
+    """
+    t = layers.terrain
+    heights, filled = t.heights.copy(), layers.filled.copy()
+    for axis, lines in ((1, xs), (0, ys)):
+        h = heights if axis == 1 else heights.T
+        fl = filled if axis == 1 else filled.T
+        coord = t.origin[0 if axis == 1 else 1] + t.resolution * np.arange(h.shape[1])
+        for line in np.asarray(lines, dtype=float):
+            band = np.nonzero(np.abs(coord - line) <= t.resolution)[0]
+            if len(band) == 0 or band[0] == 0 or band[-1] == h.shape[1] - 1:
+                continue
+            left, right = band[0] - 1, band[-1] + 1
+            rows = np.isnan(h[:, band]).any(axis=1) & np.isfinite(h[:, left]) & np.isfinite(h[:, right])
+            w = (band - left) / (right - left)
+            across = h[rows, left][:, None] * (1 - w) + h[rows, right][:, None] * w
+            block = h[np.ix_(rows, band)]
+            hole = np.isnan(block)
+            block[hole] = across[hole]
+            h[np.ix_(rows, band)] = block
+            fl[np.ix_(rows, band)] |= hole
+    return DemLayers(Terrain(heights, t.resolution, t.origin), layers.counts, filled)

@@ -44,15 +44,15 @@ def transform_from_file(path, key: str | None = None) -> np.ndarray:
         If the file is missing or unreadable, ``key`` is unknown (the message lists the keys), no
         key is given but the file holds several matrices, or the matrix is not rigid.
     """
-    import yaml
+    from ..._yaml import load_yaml
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"transform file {path} does not exist")
     text = path.read_text(errors="replace")
     try:
-        doc = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        doc = json.loads(text) if path.suffix.lower() == ".json" else load_yaml(text, f"transform file {path}")
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise InputError(f"transform file {path} is not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'} "
                          f"({str(exc).splitlines()[0]})") from None
     if key is not None:
@@ -150,3 +150,12 @@ def pose_at_stamp(path, stamp: float, max_gap: float | None = None) -> np.ndarra
     if max_gap is not None and gap > max_gap:
         raise InputError(f"the pose nearest to stamp {t:.9g} in {path} is {gap:.3g} s away (more than {max_gap:g} s)")
     return check_rigid_transform(poses[k], name=f"{path} pose at stamp {stamps[k]:.9g}")
+
+
+def compose_transforms(outer, inner) -> np.ndarray:
+    """The 4 x 4 rigid transform applying ``inner`` first, then ``outer`` (``outer @ inner``).
+
+    For a robot log: ``compose_transforms(T_world_base, T_base_sensor)`` = T_world_sensor.
+    Both are 3 x 4 or 4 x 4 rigid matrices (checked).
+    """
+    return check_rigid_transform(outer, name="pose") @ check_rigid_transform(inner, name="transform")
