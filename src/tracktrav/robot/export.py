@@ -173,10 +173,30 @@ def _obj_text(vertices: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
+GRAVITY = 9.81  # m/s^2
+# A robot file gives no motor figures, so the URDF's limits are modelling choices, stated here:
+FLIPPER_VELOCITY = 1.0  # rad/s, about a flipper's full sweep in 3 s (TRADR/NIFTI-class flippers)
+BOGIE_VELOCITY = 10.0   # rad/s: a passive hinge, limited by nothing but its range; URDF requires a figure
+
+
+def flipper_effort(robot: RobotModel, flipper) -> float:
+    """Effort limit of a flipper joint, N m: the robot's whole weight carried at the flipper's tip,
+    so that a consumer that enforces the limit can hold the robot up on one flipper."""
+    return robot.total_mass * GRAVITY * (flipper.length + flipper.radius_tip)
+
+
 def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
     """URDF text of the robot; flipper hulls are written as OBJ files into ``mesh_dir``.
 
     ``mesh_prefix`` is the path of ``mesh_dir`` as the URDF refers to it (relative to the URDF file).
+
+    The root link is ``chassis`` (URDF has no floating joint: a simulator adds one, or welds the
+    root to the world). Inertias are about each link's centre of mass, along the link's axes, and
+    are meant to be used as written (pybullet: ``URDF_USE_INERTIA_FROM_FILE``). A bogie
+    differential is written as a ``mimic`` of the first bogie with multiplier -1; engines that do
+    not enforce ``mimic`` by themselves (pybullet) need a gear constraint between the two joints.
+    Bogies are passive (effort 0) and keep their damping; a bogie spring (``stiffness``) has no
+    URDF element and is not written. Robot-terrain friction is not part of URDF either.
     """
     prims = collision_primitives(robot)
     inertials = _inertials(robot)
@@ -192,7 +212,7 @@ def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
             if p.kind == "box":
                 geo, rpy = f'<box size="{_f(2 * np.asarray(p.size))}"/>', "0 0 0"
             elif p.kind == "cylinder":
-                geo, rpy = f'<cylinder radius="{p.size[0]:.9g}" length="{2 * p.size[1]:.9g}"/>', "1.570796 0 0"
+                geo, rpy = f'<cylinder radius="{p.size[0]:.9g}" length="{2 * p.size[1]:.9g}"/>', f"{np.pi / 2:.9g} 0 0"
             else:
                 (mesh_dir / f"{p.name}.obj").write_text(_obj_text(p.vertices))
                 geo, rpy = f'<mesh filename="{mesh_prefix}/{p.name}.obj"/>', "0 0 0"
@@ -204,20 +224,25 @@ def to_urdf(robot: RobotModel, mesh_dir: Path, mesh_prefix: str) -> str:
                 + "\n".join(shapes) + "\n</link>")
 
     parts = [link("chassis")]
+    leader = robot.bogie_tracks[0].name if robot.bogie_differential else None
     for t in robot.bogie_tracks:
         b = t.bogie
         parts.append(link(t.name))
+        # the differential: the second bogie mimics the first, q_right = -q_left (MJCF: a joint equality)
+        mimic = (f'<mimic joint="{bogie_joint(leader)}" multiplier="-1" offset="0"/>'
+                 if leader is not None and t.name != leader else "")
         parts.append(f'<joint name="{bogie_joint(t.name)}" type="revolute"><parent link="chassis"/>'
                      f'<child link="{t.name}"/><origin xyz="{_f(b.pivot)}"/><axis xyz="0 1 0"/>'
-                     f'<limit lower="{b.limits[0]:.9g}" upper="{b.limits[1]:.9g}" effort="1000" velocity="10"/>'
-                     f'<dynamics damping="{b.damping:.9g}"/></joint>')
+                     f'<limit lower="{b.limits[0]:.9g}" upper="{b.limits[1]:.9g}" effort="0" '
+                     f'velocity="{BOGIE_VELOCITY:.9g}"/><dynamics damping="{b.damping:.9g}"/>{mimic}</joint>')
     for f in robot.flippers:
         parts.append(link(f.name))
         origin = np.asarray(f.pivot) - body_origin(robot, f.body)
         yaw = 0.0 if f.direction > 0 else np.pi
         parts.append(f'<joint name="{flipper_joint(f.name)}" type="revolute"><parent link="{f.body}"/>'
                      f'<child link="{f.name}"/><origin xyz="{_f(origin)}" rpy="0 0 {yaw:.9g}"/><axis xyz="0 1 0"/>'
-                     f'<limit lower="{f.limits[0]:.9g}" upper="{f.limits[1]:.9g}" effort="200" velocity="2"/></joint>')
+                     f'<limit lower="{f.limits[0]:.9g}" upper="{f.limits[1]:.9g}" '
+                     f'effort="{flipper_effort(robot, f):.9g}" velocity="{FLIPPER_VELOCITY:.9g}"/></joint>')
     return f'<?xml version="1.0"?>\n<robot name="{robot.name}">\n' + "\n".join(parts) + "\n</robot>\n"
 
 
