@@ -6,6 +6,8 @@ from dataclasses import dataclass, fields, replace
 
 from .errors import InputError
 
+CONTACT_MODES = ("noslip", "elliptic")  # physics/scene.py's CONTACT_MODES, named here without importing MuJoCo
+
 
 @dataclass(frozen=True)
 class AssessOptions:
@@ -24,6 +26,12 @@ class AssessOptions:
     friction : Coulomb coefficient robot-terrain. Paper: 50 (ODE). MuJoCo's elliptic cones are
         ill-conditioned at 50 and it buys nothing over 3 (no slip up to 71 degrees), so the default
         is 3; 50 stays available.
+    contact : MuJoCo's contact model (physics/scene.py, docs/friction-hold.md). ``"noslip"``
+        (default): friction that holds, pyramidal cones and MuJoCo's no-slip pass; 99 % of the
+        validation states come to rest within the step cap, a step costs about 4 x more.
+        ``"elliptic"``: elliptic cones, impratio 3, as cheap as before; its soft friction creeps
+        on some rough ground (96 % at rest). Above friction 3 pyramids get soft along the
+        normal, so ``"noslip"`` uses the elliptic model there.
     drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
         The overlay is level with the best-fit plane of the terrain under the robot (bogies at 0).
     patch_margin : m of terrain simulated beyond the robot's reach.
@@ -50,6 +58,7 @@ class AssessOptions:
     flipper_tolerance: float | None = 0.0005
     clearance_spacing: float = 0.02
     weights: tuple[float, float, float] | None = None
+    contact: str = "noslip"
 
     def __post_init__(self):
         for name in ("timestep", "linear_tolerance", "angular_tolerance", "friction", "patch_margin",
@@ -61,6 +70,8 @@ class AssessOptions:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise InputError(f"option {name} must be an integer >= 1, got {value!r}")
+        if self.contact not in CONTACT_MODES:
+            raise InputError(f"option contact must be one of {', '.join(CONTACT_MODES)}, got {self.contact!r}")
         if self.drop_height < 0:
             raise InputError(f"option drop_height must be >= 0, got {self.drop_height!r}")
         if self.weights is not None and (len(self.weights) != 3 or min(self.weights) < 0 or sum(self.weights) <= 0):
@@ -68,8 +79,9 @@ class AssessOptions:
 
     @classmethod
     def paper(cls, **overrides) -> "AssessOptions":
-        """The paper's literal settings (friction 50, rest_steps 1, plain Delta-alpha steps)."""
-        return replace(cls(friction=50.0, rest_steps=1, flipper_tolerance=None), **overrides)
+        """The paper's literal settings (friction 50, rest_steps 1, plain Delta-alpha steps;
+        elliptic contacts, which are the ones that work at friction 50)."""
+        return replace(cls(friction=50.0, rest_steps=1, flipper_tolerance=None, contact="elliptic"), **overrides)
 
     @classmethod
     def from_mapping(cls, values: dict | None) -> "AssessOptions":

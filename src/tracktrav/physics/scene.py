@@ -11,7 +11,8 @@ map's extent and elevation; `PatchFrame` converts back to world coordinates.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -25,6 +26,113 @@ from ..terrain.dem import Terrain
 TERRAIN_GEOM = "terrain"
 _CACHE: dict = {}
 _CACHE_SIZE = 8
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """MuJoCo's contact and solver settings of the scene (see `CONTACT` for the ones in use).
+
+    cone : ``"elliptic"`` or ``"pyramidal"`` friction cone.
+    impratio : ratio of frictional to normal constraint impedance; > 1 makes friction harder
+        (MuJoCo recommends it with elliptic cones).
+    noslip_iterations : iterations of MuJoCo's no-slip post-pass (0 = off).
+    condim : 3 (tangential friction only), 4 (+ torsional) or 6 (+ rolling).
+    torsional, rolling : friction coefficients about the normal and for rolling, m.
+    solref : (time constant s, damping ratio) of the robot's geoms.
+    solimp : (d0, dwidth, width m) of the robot's geoms' impedance. A contact mixes the robot's
+        and the terrain's (their mean).
+    terrain_solref, terrain_solimp : the terrain's, or None for MuJoCo's defaults (0.02 1 and
+        0.9 0.95 0.001).
+    margin : m, contacts are detected this far before the geoms touch; they only push at
+        ``margin - gap`` (the robot's geoms carry both; gap = margin keeps the rest height).
+    memory_mb : MuJoCo's arena for contacts and constraints, MiB (None: MuJoCo's default).
+    iterations, tolerance : the main solver's iteration cap and tolerance.
+    """
+
+    cone: str = "elliptic"
+    impratio: float = 1.0
+    noslip_iterations: int = 0
+    condim: int = 3
+    torsional: float = 0.005
+    rolling: float = 0.0001
+    solref: tuple[float, float] = (0.02, 1.0)
+    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)
+    terrain_solref: tuple[float, float] | None = None
+    terrain_solimp: tuple[float, float, float] | None = None
+    margin: float = 0.0
+    memory_mb: int | None = None
+    iterations: int = 100
+    tolerance: float = 1e-8
+
+    def option_xml(self) -> str:
+        return (f'cone="{self.cone}" impratio="{self.impratio:.6g}" noslip_iterations="{self.noslip_iterations}" '
+                f'iterations="{self.iterations}" tolerance="{self.tolerance:.6g}"')
+
+    def geom_xml(self, friction: float, terrain: bool = False) -> str:
+        """Attributes of the robot's geoms, or of the terrain's."""
+        xml = f'condim="{self.condim}" friction="{friction:.6g} {self.torsional:.6g} {self.rolling:.6g}"'
+        solref, solimp = (self.terrain_solref, self.terrain_solimp) if terrain else (self.solref, self.solimp)
+        if solref is not None:
+            xml += f' solref="{_join(solref)}"'
+        if solimp is not None:
+            xml += f' solimp="{_join(solimp)}"'
+        if self.margin and not terrain:
+            xml += f' margin="{self.margin:.6g}" gap="{self.margin:.6g}"'
+        return xml
+
+
+def _join(values) -> str:
+    return " ".join(f"{v:.6g}" for v in values)
+
+
+BASELINE_CONTACT = ContactSettings()  # the scene before issue 11: soft elliptic friction creeps
+
+# The contact modes of `AssessOptions.contact` (issue 11; measured by bench/friction_hold.py,
+# docs/friction-hold.md):
+# - "noslip": friction that holds. Pyramidal cones with 50 iterations of MuJoCo's no-slip pass,
+#   which solves friction without the regularisation that lets MuJoCo's soft friction creep (with
+#   elliptic cones the pass moved the rest pose on planes; with pyramids it does not). The pass
+#   works on the dense constraint matrix, so a step costs about 4 x more on rough ground (more on
+#   flat ground, whose height field makes the most contacts), and it needs a larger arena
+#   (reserved, not touched: resident memory stays small).
+# - "elliptic": elliptic cones with impratio 3 (friction 3 x harder than the baseline's): the
+#   cheap mode, as fast per step as the baseline, converging on more states than it, but its
+#   friction still creeps on some rough ground.
+CONTACT_MODES = {
+    "noslip": ContactSettings(cone="pyramidal", noslip_iterations=50, memory_mb=256),
+    "elliptic": ContactSettings(impratio=3.0),
+}
+# A pyramid's edges are mu * tangent + normal: past mu of about 3 its contacts get soft along the
+# normal (the robot sinks 1.3 mm at mu 5, 5 mm at mu 8) and at the paper's mu = 50 it falls
+# through the ground, so larger frictions use the elliptic mode.
+PYRAMIDAL_MAX_FRICTION = 3.0
+_OVERRIDE: ContactSettings | None = None
+
+
+def contact_for(mode: str, friction: float) -> ContactSettings:
+    """The contact settings of a scene in contact ``mode`` with Coulomb coefficient ``friction``."""
+    if _OVERRIDE is not None:
+        return _OVERRIDE
+    if mode not in CONTACT_MODES:
+        raise InputError(f"unknown contact mode {mode!r}; expected one of {', '.join(CONTACT_MODES)}")
+    settings = CONTACT_MODES[mode]
+    if settings.cone == "pyramidal" and friction > PYRAMIDAL_MAX_FRICTION:
+        return CONTACT_MODES["elliptic"]
+    return settings
+
+
+@contextmanager
+def contact_settings(**changes):
+    """Compile the scenes inside the block with `BASELINE_CONTACT` plus ``changes``, whatever the
+    mode (for measuring alternatives, bench/friction_hold.py); the scene cache keys on the
+    settings, so scenes of different settings are never mixed up."""
+    global _OVERRIDE
+    before = _OVERRIDE
+    _OVERRIDE = replace(BASELINE_CONTACT, **changes)
+    try:
+        yield _OVERRIDE
+    finally:
+        _OVERRIDE = before
 
 
 @dataclass(frozen=True)
@@ -54,7 +162,7 @@ class Scene:
     """A compiled MuJoCo model of ``robot`` on an n x n height field, with its data and lookups."""
 
     def __init__(self, robot: RobotModel, n: int, resolution: float, z_scale: float, timestep: float,
-                 friction: float):
+                 friction: float, contact: ContactSettings = BASELINE_CONTACT):
         self.robot = robot
         self.n = n
         self.resolution = resolution
@@ -66,20 +174,20 @@ class Scene:
             for f in robot.flippers)
         xml = f"""<mujoco model="{robot.name}_on_patch">
 <compiler angle="radian"/>
-<option timestep="{timestep:.6g}" integrator="implicitfast" cone="elliptic" gravity="0 0 -9.81">
+{f'<size memory="{contact.memory_mb}M"/>' if contact.memory_mb else ""}
+<option timestep="{timestep:.6g}" integrator="implicitfast" {contact.option_xml()} gravity="0 0 -9.81">
   <flag energy="disable"/>
 </option>
 <default>
-  <default class="robot"><geom contype="1" conaffinity="0" condim="3"
-    friction="{friction:.6g} 0.005 0.0001" solref="0.02 1" solimp="0.95 0.99 0.001"/></default>
+  <default class="robot"><geom contype="1" conaffinity="0" {contact.geom_xml(friction)}/></default>
 </default>
 <asset>
 <hfield name="{TERRAIN_GEOM}" nrow="{n}" ncol="{n}" size="{half:.9g} {half:.9g} {z_scale:.9g} {max(0.1, z_scale / 4):.6g}"/>
 {parts.assets}
 </asset>
 <worldbody>
-<geom name="{TERRAIN_GEOM}" type="hfield" hfield="{TERRAIN_GEOM}" contype="0" conaffinity="1" condim="3"
-  friction="{friction:.6g} 0.005 0.0001"/>
+<geom name="{TERRAIN_GEOM}" type="hfield" hfield="{TERRAIN_GEOM}" contype="0" conaffinity="1"
+  {contact.geom_xml(friction, terrain=True)}/>
 {parts.body}
 </worldbody>
 <equality>
@@ -114,14 +222,15 @@ class Scene:
 
 
 def get_scene(robot: RobotModel, n: int, resolution: float, height_range: float, timestep: float,
-              friction: float) -> Scene:
+              friction: float, contact_mode: str = "noslip") -> Scene:
     """A cached `Scene` for this robot, patch size and options (compiled on first use)."""
-    key = (robot, n, round(resolution, 12), _elevation_scale(height_range), timestep, friction)
+    contact = contact_for(contact_mode, friction)
+    key = (robot, n, round(resolution, 12), _elevation_scale(height_range), timestep, friction, contact)
     scene = _CACHE.get(key)
     if scene is None:
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
-        scene = Scene(robot, n, resolution, key[3], timestep, friction)
+        scene = Scene(robot, n, resolution, key[3], timestep, friction, contact)
         _CACHE[key] = scene
     return scene
 

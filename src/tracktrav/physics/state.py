@@ -83,7 +83,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
     patch = extract_patch(terrain, robot, x, y, options.patch_margin)
     h_range = float(patch.heights_local.max())
     scene = get_scene(robot, patch.heights_local.shape[0], terrain.resolution, h_range, options.timestep,
-                      options.friction)
+                      options.friction, options.contact)
     scene.load_patch(patch.heights_local)
     xl, yl = np.array([x, y]) - patch.frame.offset[:2]
     roll0, pitch0 = plane_orientation(patch, robot, xl, yl, yaw)
