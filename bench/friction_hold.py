@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from validate_quasistatic import suite  # noqa: E402
 
 from tracktrav.physics import scene as physics_scene  # noqa: E402
-from tracktrav.pipeline import assess_many  # noqa: E402
+from tracktrav.pipeline import assess, assess_many  # noqa: E402
 from tracktrav.quasistatic import assess_batch  # noqa: E402
 from tracktrav.robot.model import RobotModel  # noqa: E402
 from tracktrav.terrain import generators  # noqa: E402
@@ -115,17 +115,54 @@ def measure(cases, robot, changes, oracle):
     return rows
 
 
-def step_cost(robot, changes, n_states):
+def step_cost(robot, changes, n_states, repeats=3):
     """Algorithm 1 on the setting of bench_assess.py (10 m x 10 m, 0.05 m DEM, 5 cm roughness):
-    median ms, median steps and median ms per step over ``n_states`` random states."""
+    median ms, median steps and median ms per step over ``n_states`` random states; the times
+    are the median of ``repeats`` runs (the machine is shared)."""
     terrain = generators.rough(10.0, 0.05, roughness=0.05, correlation_length=0.2, rng=0)
     rng = np.random.default_rng(1)
     states = np.column_stack([rng.uniform(-4, 4, (n_states, 2)), rng.uniform(-np.pi, np.pi, n_states)])
+    runs = []
     with physics_scene.contact_settings(**changes):
-        p = assess_many(terrain, robot, states, method="physics", workers=1)
-    ms, steps = np.asarray(p.timings["stabilize"], dtype=float)[p.valid], p.steps[p.valid]
-    return {"n": int(p.valid.sum()), "alg1_ms_median": float(np.median(ms)), "steps_median": float(np.median(steps)),
-            "ms_per_step_median": float(np.median(ms / steps)), "converged_pct": float(100 * p.converged[p.valid].mean())}
+        for _ in range(repeats):
+            p = assess_many(terrain, robot, states, method="physics", workers=1)
+            ms, steps = np.asarray(p.timings["stabilize"], dtype=float)[p.valid], p.steps[p.valid]
+            runs.append((float(np.median(ms)), float(np.median(ms / steps))))
+    return {"n": int(p.valid.sum()), "alg1_ms_median": float(np.median([r[0] for r in runs])),
+            "steps_median": float(np.median(steps)), "ms_per_step_median": float(np.median([r[1] for r in runs])),
+            "converged_pct": float(100 * p.converged[p.valid].mean()), "repeats": repeats}
+
+
+def issue_case(robot, changes):
+    """The stairs of issue 11 (stairs, size 4, resolution 0.05, count 5, start 0.3; state x 0.35,
+    y 0, yaw 20 deg) at the default step cap and at 10 x it: (converged, steps, dyaw deg) each."""
+    terrain = generators.stairs(4.0, 0.05, count=5, start=0.3)
+    out = {}
+    with physics_scene.contact_settings(**changes):
+        for cap in (600, 6000):
+            a = assess(terrain, robot, 0.35, 0.0, np.radians(20.0), method="physics", options={"max_steps": cap})
+            out[cap] = (bool(a.converged), int(a.steps), float(np.degrees(a.dyaw)), float(np.degrees(a.pitch)))
+    return out
+
+
+def issue_table(cases) -> list[str]:
+    lines = ["The stairs of issue 11 (x 0.35, y 0, yaw 20 deg):", "",
+             "| settings | cap 600: at rest, steps, dyaw deg | cap 6000: at rest, steps, dyaw deg, pitch deg |",
+             "|---|---|---|"]
+    for name, c in cases.items():
+        a, b = c[600], c[6000]
+        lines.append(f"| {name} | {'yes' if a[0] else 'no'}, {a[1]}, {a[2]:.2f} | "
+                     f"{'yes' if b[0] else 'no'}, {b[1]}, {b[2]:.2f}, {b[3]:.1f} |")
+    return lines
+
+
+def cost_table(costs, n_states) -> list[str]:
+    lines = [f"Cost on the setting of bench_assess.py ({n_states} random states of a 10 m x 10 m, 0.05 m DEM with "
+             "5 cm roughness, one core; times: median of 3 runs):", "",
+             "| settings | Algorithm 1 ms (median) | steps (median) | ms per step (median) | converged % |",
+             "|---|---|---|---|---|"]
+    return lines + [f"| {n} | {c['alg1_ms_median']:.1f} | {c['steps_median']:.0f} | {c['ms_per_step_median']:.3f} | "
+                    f"{c['converged_pct']:.1f} |" for n, c in costs.items()]
 
 
 def summarise(rows):
@@ -168,8 +205,20 @@ def main():
     ap.add_argument("--robot", default="talos")
     ap.add_argument("--out", default=None, help="write OUT.md and OUT.json")
     ap.add_argument("--cost-states", type=int, default=60, help="states of the step-cost run (0: skip it)")
+    ap.add_argument("--cost-only", action="store_true",
+                    help="only the step-cost run and the issue's stairs case (OUT.md/.json: their tables)")
     args = ap.parse_args()
     robot = RobotModel.load(args.robot)
+    if args.cost_only:
+        costs = {name: step_cost(robot, candidate_settings(name), args.cost_states) for name in args.candidates}
+        cases = {name: issue_case(robot, candidate_settings(name)) for name in args.candidates}
+        lines = cost_table(costs, args.cost_states) + [""] + issue_table(cases)
+        print("\n".join(lines))
+        if args.out:
+            Path(args.out).with_suffix(".md").write_text("\n".join(lines) + "\n")
+            Path(args.out).with_suffix(".json").write_text(json.dumps({"cost": costs, "issue_stairs": {
+                n: {str(k): v for k, v in c.items()} for n, c in cases.items()}}, indent=1))
+        return
     cases = _subsample(list(suite(robot, quick=False)), args.subsample)
     oracle = {label: assess_batch(terrain, robot, states) for _, label, terrain, states in cases}
     results, settings, costs = {}, {}, {}
@@ -187,12 +236,7 @@ def main():
               f"{s['ms_median']:5.1f} ms/state (median)", flush=True)
     lines = table(results)
     if costs:
-        lines += ["", f"Cost on the setting of bench_assess.py ({args.cost_states} random states of a 10 m x 10 m, "
-                  "0.05 m DEM with 5 cm roughness, one core):", "",
-                  "| settings | Algorithm 1 ms (median) | steps (median) | ms per step (median) | converged % |",
-                  "|---|---|---|---|---|"]
-        lines += [f"| {n} | {c['alg1_ms_median']:.1f} | {c['steps_median']:.0f} | {c['ms_per_step_median']:.3f} | "
-                  f"{c['converged_pct']:.1f} |" for n, c in costs.items()]
+        lines += [""] + cost_table(costs, args.cost_states)
     print("\n".join(lines))
     if args.out:
         out = Path(args.out)
