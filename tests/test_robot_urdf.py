@@ -234,3 +234,16 @@ def test_mujoco_reads_the_mimic_as_the_differential(talos_urdf):
     names = {model.joint(model.eq_obj1id[0]).name, model.joint(model.eq_obj2id[0]).name}
     assert names == {"left_bogie", "right_bogie"}
     assert model.eq_data[0, :5] == pytest.approx([0, -1, 0, 0, 0])  # q1 = -q2
+
+
+def test_a_robot_with_rigid_tracks_exports_without_a_mimic(tmp_path, client):
+    """scout.yaml: tracks rigid on the chassis (their 2 x 1 kg join the chassis link), two flippers."""
+    path = export_robot(RobotModel.load("scout"), "urdf", tmp_path / "scout.urdf")
+    assert ET.parse(path).getroot().find(".//mimic") is None
+    robot, joints = _load(client, path)
+    assert set(joints) == {"front_left_joint", "front_right_joint"}
+    masses = [pybullet.getDynamicsInfo(robot, k, physicsClientId=client)[0] for k in [-1, *joints.values()]]
+    assert masses == pytest.approx([10.0 + 2 * 1.0, 1.0, 1.0])
+    chassis = pybullet.getCollisionShapeData(robot, -1, physicsClientId=client)
+    # the chassis box, and per track a belt box and two axle cylinders
+    assert sorted(s[2] for s in chassis) == sorted([pybullet.GEOM_BOX] * 3 + [pybullet.GEOM_CYLINDER] * 4)
