@@ -26,9 +26,9 @@ class AssessOptions:
     friction : Coulomb coefficient robot-terrain. Paper: 50 (ODE). MuJoCo's elliptic cones are
         ill-conditioned at 50 and it buys nothing over 3 (no slip up to 71 degrees), so the default
         is 3; 50 stays available.
-    contact : MuJoCo's contact model (physics/scene.py, docs/friction-hold.md). ``"noslip"``
+    contact : MuJoCo's contact model (physics/scene.py, docs/physics-contact.md). ``"noslip"``
         (default): friction that holds, pyramidal cones and MuJoCo's no-slip pass; 99 % of the
-        validation states come to rest within the step cap, a step costs about 4 x more.
+        validation states come to rest within the step cap, a step costs 3-4 x more.
         ``"elliptic"``: elliptic cones, impratio 3, as cheap as before; its soft friction creeps
         on some rough ground (96 % at rest). Above friction 3 pyramids get soft along the
         normal, so ``"noslip"`` uses the elliptic model there.

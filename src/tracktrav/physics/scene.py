@@ -30,7 +30,7 @@ _CACHE_SIZE = 8
 
 @dataclass(frozen=True)
 class ContactSettings:
-    """MuJoCo's contact and solver settings of the scene (see `CONTACT` for the ones in use).
+    """MuJoCo's contact and solver settings of the scene (`CONTACT_MODES`: the ones in use).
 
     cone : ``"elliptic"`` or ``"pyramidal"`` friction cone.
     impratio : ratio of frictional to normal constraint impedance; > 1 makes friction harder
@@ -88,11 +88,11 @@ def _join(values) -> str:
 BASELINE_CONTACT = ContactSettings()  # the scene before issue 11: soft elliptic friction creeps
 
 # The contact modes of `AssessOptions.contact` (issue 11; measured by bench/friction_hold.py,
-# docs/friction-hold.md):
+# docs/physics-contact.md):
 # - "noslip": friction that holds. Pyramidal cones with 50 iterations of MuJoCo's no-slip pass,
 #   which solves friction without the regularisation that lets MuJoCo's soft friction creep (with
 #   elliptic cones the pass moved the rest pose on planes; with pyramids it does not). The pass
-#   works on the dense constraint matrix, so a step costs about 4 x more on rough ground (more on
+#   works on the dense constraint matrix, so a step costs 3-4 x more on rough ground (more on
 #   flat ground, whose height field makes the most contacts), and it needs a larger arena
 #   (reserved, not touched: resident memory stays small).
 # - "elliptic": elliptic cones with impratio 3 (friction 3 x harder than the baseline's): the
