@@ -101,7 +101,9 @@ def measure(cases, robot, changes, oracle):
     with physics_scene.contact_settings(**changes):
         for family, label, terrain, states in cases:
             p = assess_many(terrain, robot, states, method="physics", workers=1)
-            ms = np.asarray(p.timings["stabilize"], dtype=float) + np.asarray(p.timings["articulate"], dtype=float)
+            nan = np.full(len(states), np.nan)  # a batch of invalid states only has no timings
+            ms = np.asarray(p.timings.get("stabilize", nan), dtype=float) + np.asarray(
+                p.timings.get("articulate", nan), dtype=float)
             q = oracle[label]
             for i in range(len(states)):
                 if not (p.valid[i] and q.valid[i]):
