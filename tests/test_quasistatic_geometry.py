@@ -83,29 +83,69 @@ FLIPPER_CASES = [
 ]
 
 
-@pytest.mark.parametrize("kind, params, states", FLIPPER_CASES, ids=[c[0] for c in FLIPPER_CASES])
-def test_flipper_first_contact_matches_mujoco(talos, kind, params, states):
-    terrain = gen.make(kind, **params)
-    options = AssessOptions()
+def flipper_failures(terrain, robot, states, options) -> tuple[list[str], int]:
+    """MuJoCo's verdicts on the quasi-static flipper angles: (failures, flippers in contact)."""
     contacts = 0
     failures = []
     for x, y, yaw in states:
-        state, _ = stable_state(terrain, talos, x, y, yaw, options)
-        assert state.status == "rest", (kind, x, y, yaw, state.reason)
-        scene = place_in_scene(terrain, talos, state, options)
+        state, _ = stable_state(terrain, robot, x, y, yaw, options)
+        assert state.status == "rest", (x, y, yaw, state.reason)
+        scene = place_in_scene(terrain, robot, state, options)
         angles = np.asarray(state.flipper_angles, dtype=float)
         touching = np.asarray(state.flipper_in_contact, dtype=bool)
         before = flipper_penetration(scene, angles - 1e-3)
         after = flipper_penetration(scene, angles + 2e-3)
-        where = (f"({x}, {y}, yaw {np.degrees(yaw):.0f} deg): flippers {np.degrees(angles).round(2)} deg, "
+        where = (f"({x:.3f}, {y:.3f}, yaw {np.degrees(yaw):.0f} deg): flippers {np.degrees(angles).round(2)} deg, "
                  f"in contact {touching.astype(int)}")
         if np.any(before > 1e-3):
             failures.append(f"{where}: MuJoCo penetration {(before * 1e3).round(2)} mm at the angle - 1e-3 rad")
         if not np.all(after[touching] > 0.0):
             failures.append(f"{where}: no MuJoCo contact at the angle + 2e-3 rad ({(after * 1e3).round(2)} mm)")
+        # Algorithm 2 ends each flipper in contact or at its limit, never part-way
+        free = ~touching & ~np.asarray(state.flipper_at_limit, dtype=bool)
+        if free.any():
+            failures.append(f"{where}: flippers {np.nonzero(free)[0].tolist()} stopped neither in contact nor at "
+                            f"their limit (MuJoCo at the angle + 2e-3 rad: {(after[free] * 1e3).round(2)} mm)")
         contacts += int(touching.sum())
+    return failures, contacts
+
+
+@pytest.mark.parametrize("kind, params, states", FLIPPER_CASES, ids=[c[0] for c in FLIPPER_CASES])
+def test_flipper_first_contact_matches_mujoco(talos, kind, params, states):
+    failures, contacts = flipper_failures(gen.make(kind, **params), talos, states, AssessOptions())
     assert not failures, f"{kind}: " + "; ".join(failures)
     assert contacts > 0  # the cases do exercise contacts
+
+
+def stepfield_3x3(shared_data):
+    """The 3 x 3 tiling of the NIST stepfield at 2 cm, as `terrain import --tile 3x3 -r 0.02` makes it."""
+    path = shared_data / "nist" / "stepfield.dae"
+    if not path.is_file():
+        pytest.skip(f"NIST stepfield not found at {path}")
+    from tracktrav.terrain.io import import_terrain
+
+    return import_terrain(path, 0.02, tile=(3, 3)).terrain
+
+
+def random_states(terrain, robot, n, seed, margin=0.1):
+    """n random (x, y, yaw) whose robot reach stays ``margin`` m inside the terrain."""
+    x0, x1, y0, y1 = terrain.bounds
+    margin = robot.reach + margin
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(x0 + margin, x1 - margin, n), rng.uniform(y0 + margin, y1 - margin, n),
+                            rng.uniform(-np.pi, np.pi, n)])
+
+
+def test_flipper_first_contact_matches_mujoco_on_the_stepfield(talos, shared_data):
+    terrain = stepfield_3x3(shared_data)
+    options = AssessOptions()
+    candidates = random_states(terrain, talos, 12, 23, margin=options.patch_margin + 0.05)  # room for the patch
+    states = [s for s, status in zip(candidates, stable_states(terrain, talos, candidates, options).status)
+              if status == "rest"]
+    assert len(states) >= 8
+    failures, contacts = flipper_failures(terrain, talos, states, options)
+    assert not failures, f"stepfield ({len(states)} states), {len(failures)} failures: " + "; ".join(failures)
+    assert contacts > 0
 
 
 # --------------------------------------------------------------------------- (b) six bogies
@@ -226,17 +266,8 @@ def inside_depth(robot, state, points) -> np.ndarray:
 
 
 def test_no_stepfield_vertex_inside_the_chassis_or_tracks(talos, shared_data):
-    path = shared_data / "nist" / "stepfield.dae"
-    if not path.is_file():
-        pytest.skip(f"NIST stepfield not found at {path}")
-    from tracktrav.terrain.io import import_terrain
-
-    terrain = import_terrain(path, 0.02, tile=(3, 3)).terrain  # as `terrain import --tile 3x3 -r 0.02`
-    x0, x1, y0, y1 = terrain.bounds
-    margin = talos.reach + 0.1
-    rng = np.random.default_rng(17)
-    states = np.column_stack([rng.uniform(x0 + margin, x1 - margin, 20), rng.uniform(y0 + margin, y1 - margin, 20),
-                              rng.uniform(-np.pi, np.pi, 20)])
+    terrain = stepfield_3x3(shared_data)
+    states = random_states(terrain, talos, 20, 17)
     batch = stable_states(terrain, talos, states, AssessOptions())
     xs, ys = terrain.xy_grid()
     vertices = np.column_stack([xs.ravel(), ys.ravel(), terrain.heights.ravel()])

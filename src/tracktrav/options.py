@@ -29,6 +29,8 @@ _WHY = {
     "flipper_tolerance": "rad; the bisection of Algorithm 2 stops there",
 }
 
+CONTACT_MODES = ("noslip", "elliptic")  # physics/scene.py's CONTACT_MODES, named here without importing MuJoCo
+
 
 @dataclass(frozen=True)
 class AssessOptions:
@@ -47,6 +49,12 @@ class AssessOptions:
     friction : Coulomb coefficient robot-terrain. Paper: 50 (ODE). MuJoCo's elliptic cones are
         ill-conditioned at 50 and it buys nothing over 3 (no slip up to 71 degrees), so the default
         is 3; 50 stays available.
+    contact : MuJoCo's contact model (physics/scene.py, docs/physics-contact.md). ``"noslip"``
+        (default): friction that holds, pyramidal cones and MuJoCo's no-slip pass; 99 % of the
+        validation states come to rest within the step cap, a step costs 3-4 x more.
+        ``"elliptic"``: elliptic cones, impratio 3, as cheap as before; its soft friction creeps
+        on some rough ground (96 % at rest). Above friction 3 pyramids get soft along the
+        normal, so ``"noslip"`` uses the elliptic model there.
     drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
         The overlay is level with the best-fit plane of the terrain under the robot (bogies at 0).
     overlay_roll : rad added to the overlay's roll (default 0): a small change of the start, to
@@ -76,6 +84,7 @@ class AssessOptions:
     flipper_tolerance: float | None = 0.0005
     clearance_spacing: float = 0.02
     weights: tuple[float, float, float] | None = None
+    contact: str = "noslip"
 
     def __post_init__(self):
         for name, (low, high) in _RANGES.items():
@@ -93,13 +102,16 @@ class AssessOptions:
                 raise InputError(f"option {name} must be an integer in [1, {high}], got {quote(value)}")
         if not isinstance(self.overlay_roll, (int, float)) or not abs(self.overlay_roll) <= 0.2:
             raise InputError(f"option overlay_roll must be a number of at most 0.2 rad in size, got {quote(self.overlay_roll)}")
+        if self.contact not in CONTACT_MODES:
+            raise InputError(f"option contact must be one of {', '.join(CONTACT_MODES)}, got {quote(self.contact)}")
         if self.weights is not None and (len(self.weights) != 3 or min(self.weights) < 0 or sum(self.weights) <= 0):
             raise InputError(f"option weights must be three numbers >= 0 with a positive sum, got {self.weights!r}")
 
     @classmethod
     def paper(cls, **overrides) -> "AssessOptions":
-        """The paper's literal settings (friction 50, rest_steps 1, plain Delta-alpha steps)."""
-        return replace(cls(friction=50.0, rest_steps=1, flipper_tolerance=None), **overrides)
+        """The paper's literal settings (friction 50, rest_steps 1, plain Delta-alpha steps;
+        elliptic contacts, which are the ones that work at friction 50)."""
+        return replace(cls(friction=50.0, rest_steps=1, flipper_tolerance=None, contact="elliptic"), **overrides)
 
     @classmethod
     def from_mapping(cls, values: dict | None) -> "AssessOptions":

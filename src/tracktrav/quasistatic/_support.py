@@ -509,6 +509,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
             continue
         for a in range(n):
             trial[a] = theta[a] + dx[a]
+        if _step_size(robot.scale, robot.rho_b, trial, theta) < STEP_TOL:
+            return REST, it + 1, nv  # the model step vanishes: a rest (KKT point of the linearisation)
         for k in range(ns):
             trial[3 + k] = min(robot.s_hi[k], max(robot.s_lo[k], trial[3 + k]))
         set_frame(trial, x, y, yaw, coupling, frame)
