@@ -464,12 +464,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
     A, b = ws.A, ws.b
     for it in range(max_iter):
         set_frame(theta, x, y, yaw, coupling, frame)
-        if _motion_bound(robot.rho, robot.rho_b, theta, ref, slope) >= 0.5 * CULL_DISTANCE:
-            # refresh the near lists at this pose, so the next trial (however it goes) is covered
-            _evaluate(robot, grid, ws, frame, nv, False)
-            _collect_near(n_pts, ws, nv, 0.0)
-            for a in range(n):
-                ref[a] = theta[a]
         # linearised gaps of the near samples and vertices, and the bogie limits
         row_id = ws.row_id
         _, n_s = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], True, A, b, ws.gaps, tau, row_id)
@@ -523,6 +517,10 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
         U_t = potential(robot, trial, ws.R, ws.dRr, ws.dRp, ws.cq, ws.sq, ws.grad_t, ws.pb)
         step = _step_size(robot.scale, robot.rho_b, trial, theta)
         if U_t < U:
+            if full:  # the trial's gaps are all fresh: the near lists move to it
+                _collect_near(n_pts, ws, nv, shift)
+                for a in range(n):
+                    ref[a] = trial[a]
             for a in range(n):
                 theta[a] = trial[a]
                 ws.grad[a] = ws.grad_t[a]
