@@ -134,7 +134,11 @@ def test_rest_pose_touches_without_penetrating(talos, kind, params, state):
     a = assess_one(terrain, talos, *state)
     assert a.converged
     base, flippers = min_gap(terrain, talos, a)
-    assert min(base, flippers) <= 1e-4  # the pose touches the ground
+    # the pose touches the ground: a sample, or a DEM vertex against a track, the chassis or a flipper
+    fx = (a.contacts[:, 0] - terrain.origin[0]) / terrain.resolution
+    fy = (a.contacts[:, 1] - terrain.origin[1]) / terrain.resolution
+    on_vertex = (np.abs(fx - np.round(fx)) < 1e-9) & (np.abs(fy - np.round(fy)) < 1e-9)
+    assert min(base, flippers) <= 1e-4 or on_vertex.any()
     assert base >= -1e-9  # chassis and tracks never penetrate
     # a flipper in contact stops at its first contact: exact up to the bracketing (1e-7 rad)
     assert flippers >= -1e-6

@@ -40,12 +40,29 @@ def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
 
 
 def quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (3, 3), as MuJoCo stores them."""
-    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = np.copysign(np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
-    y = np.copysign(np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
-    z = np.copysign(np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
-    q = np.array([w, x, y, z])
+    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (3, 3), as MuJoCo stores them.
+
+    Shepperd's method: the largest of the four squared components is taken from the diagonal, the
+    others from the off-diagonal sums and differences divided by it, so half turns stay exact.
+    """
+    R = np.asarray(R, dtype=float)
+    t = np.trace(R)
+    d = np.diag(R)
+    k = int(np.argmax([t, d[0], d[1], d[2]]))
+    if k == 0:
+        w = np.sqrt(1.0 + t) / 2
+        q = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)])
+    else:
+        i = k - 1
+        j, m = (i + 1) % 3, (i + 2) % 3
+        v = np.empty(3)
+        v[i] = np.sqrt(max(0.0, 1.0 + 2 * R[i, i] - t)) / 2
+        v[j] = (R[j, i] + R[i, j]) / (4 * v[i])
+        v[m] = (R[m, i] + R[i, m]) / (4 * v[i])
+        w = (R[m, j] - R[j, m]) / (4 * v[i])
+        q = np.array([w, *v])
+    if q[0] < 0:
+        q = -q
     return q / np.linalg.norm(q)
 
 

@@ -31,7 +31,7 @@ ANGLE_TOL = 1e-7
 #: a hull corner this close to the surface (m) touches it.
 TOUCH_GAP = 1e-9
 #: cap on advancement and bracketing steps per flipper.
-MAX_STEPS = 64
+MAX_STEPS = 256
 
 #: flags of `first_contact`
 FREE, CONTACT, AT_LIMIT = 0, 1, 2
@@ -210,7 +210,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex):
         safe /= 1.0 + slope
         step = safe
         if d < 0.0:
-            step = max(safe, min(-g_lo / d, 4.0 * safe))
+            step = max(safe, min(-g_lo / d, 16.0 * safe))
         b = min(lo + step, a_lim)
         gb, db, safe = corner_gaps(corners, grid, b, Af, cf)
         if gb != gb:
@@ -223,8 +223,8 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex):
                 return a_vert, CONTACT, True
             return a_hi, AT_LIMIT, False
         lo, g_lo, d = b, gb, db
-    if hi != hi:
-        return lo, FREE, False  # advancement capped (not reached on any terrain of the tests)
+    if hi != hi:  # advancement capped: report the last free angle as a contact to be safe
+        return lo, CONTACT, False
     if g_hi > -TOUCH_GAP:
         return hi, CONTACT, False
     # Illinois (regula falsi with halving) on [lo, hi]: g_lo > 0 >= g_hi

@@ -123,8 +123,8 @@ def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hi
             for r in range(3):
                 cand[nc, r] = T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2]
             nc += 1
-    for t in range(nv):
-        if ws.vgaps[t] < CONTACT_GAP:
+    for t in range(nv):  # the flippers' hulls at their start angles are not the final flippers
+        if ws.vgaps[t] < CONTACT_GAP and robot.prim_kind[int(ws.vbuf[t, 3])] != 2:
             cand[nc, 0], cand[nc, 1], cand[nc, 2] = ws.vbuf[t, 0], ws.vbuf[t, 1], ws.vbuf[t, 2]
             nc += 1
     return com, nc

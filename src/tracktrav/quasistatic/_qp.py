@@ -131,8 +131,9 @@ def solve_qp(h, g, A, b, m, x, active, lam, warm, n_warm):
             s_p = -b[p]
             for a in range(n):
                 s_p += A[p, a] * x[a]
-            # full step (row p becomes active) and partial step (an active multiplier reaches 0)
-            t_full = -s_p / zn if zn > 1e-14 else math.inf
+            # full step (row p becomes active) and partial step (an active multiplier reaches 0);
+            # with n rows active the new one depends on them (z is round-off): no full step
+            t_full = -s_p / zn if (zn > 1e-14 and k < n) else math.inf
             t_part = math.inf
             drop = -1
             for t in range(k):

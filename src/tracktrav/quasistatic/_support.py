@@ -158,7 +158,8 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_bas
 
     Primitive kind 0: the chassis box seen from below (the vertex's depth under its bottom face,
     when under the face and below the box's top); kind 1: a track, the stadium of radius r around
-    its axle segment over its width; +inf where the test does not apply. Each applicable vertex
+    its axle segment over its width; kind 2: a flipper's hull at its start angle (the largest
+    distance outside its side profile's edges, over its width); +inf where the test does not apply. Each applicable vertex
     with a gap below ``tau`` (m) writes its gradient by theta as a row of ``A`` and -gap into ``b``
     (rows 0..; the others use row m as scratch).
 
@@ -175,6 +176,7 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_bas
     R, dRr, dRp, T, cq, sq = frame
     piv, coupling = robot.bogie_pivot, robot.coupling
     kinds, proots, centers, halves = robot.prim_kind, robot.prim_root, robot.prim_center, robot.prim_half
+    edges, edges_idx = robot.prim_edges, robot.prim_eidx
     ns = coupling.shape[1]
     n = vbuf.shape[0] if count < 0 else count
     m = 0
@@ -202,6 +204,12 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_bas
                 continue
             gap = (centers[q, 2] - halves[q, 2]) - u2
             gu0, gu2 = 0.0, -1.0
+        elif kinds[q] == 2:  # outside a convex profile: the largest of its half-plane distances
+            gap, gu0, gu2 = -math.inf, 0.0, 0.0
+            for e in range(edges_idx[q], edges_idx[q + 1]):
+                g_e = edges[e, 0] * u0 + edges[e, 1] * u2 - edges[e, 2]
+                if g_e > gap:
+                    gap, gu0, gu2 = g_e, edges[e, 0], edges[e, 1]
         else:
             ex = u0 - centers[q, 0]
             ex = ex - halves[q, 0] if ex > halves[q, 0] else (ex + halves[q, 0] if ex < -halves[q, 0] else 0.0)
@@ -311,7 +319,8 @@ def initial_orientation(robot, grid, x, y, yaw, reach):
 
 @numba.njit(cache=True, nogil=True)
 def gather_vertices(robot, grid, R, T, radius, vbuf):
-    """Terrain vertices that may meet the chassis bottom or a track: rows (vx, vy, vz, primitive).
+    """Terrain vertices that may meet the chassis bottom, a track or a flipper at its start angle:
+    rows (vx, vy, vz, primitive).
 
     A vertex within ``radius`` (m) of the base origin is kept for primitive q when, seen in the
     base frame of the pose (R, T) with the bogies at zero, it lies within q's footprint grown by
@@ -447,7 +456,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
     ws.T[2] = theta[0]
     for i in range(n_pts):
         ws.gaps[i] -= shift
-    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.base_radius, ws.vbuf)
+    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
     _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, -1, ws.A, ws.b, ws.vgaps, 0.0, ws.row_id, 0)
     shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
     theta[0] -= shift

@@ -129,7 +129,7 @@ def _kernel_options(robot: RobotModel, options: AssessOptions) -> np.ndarray:
 
 def _vertex_capacity(compiled: CompiledRobot, resolution: float) -> int:
     """Rows of the vertex buffer: every cell within the base radius, once per primitive."""
-    cells = (2.0 * compiled.arrays.base_radius / resolution + 3.0) ** 2
+    cells = (2.0 * compiled.arrays.pose_radius / resolution + 3.0) ** 2
     return int(cells * len(compiled.arrays.prim_kind)) + 1
 
 

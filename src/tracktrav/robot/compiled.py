@@ -32,6 +32,9 @@ WHEEL_ARC_SPACING = np.radians(10.0)
 WHEEL_ARC = np.radians(150.0)
 #: Spacing (m) of the samples on the perimeter of the chassis's bottom face.
 CHASSIS_EDGE_SPACING = 0.03
+#: The flipper hull's side profile is sampled at its corners and along its edges this far apart
+#: (m), so a terrain edge crossing the hull between corners is met within about this spacing.
+FLIPPER_EDGE_SPACING = 0.03
 
 RobotArrays = namedtuple("RobotArrays", [
     # joints
@@ -47,7 +50,10 @@ RobotArrays = namedtuple("RobotArrays", [
     "pts", "pts_root",  # (P, 3) root frames, m; (P,) int64
     "n_base_pts",       # the first n_base_pts samples are the chassis's and tracks'; the rest the flippers' at start
     # primitives that terrain vertices are tested against (chassis bottom, track stadiums)
-    "prim_root", "prim_kind", "prim_center", "prim_half",  # (Q,), (Q,) 0 box / 1 stadium, (Q, 3), (Q, 3)
+    "prim_root", "prim_kind", "prim_center", "prim_half",  # (Q,), (Q,) 0 box / 1 stadium / 2 flipper hull at
+                        # its start angle, (Q, 3) centre, (Q, 3) half extents (x, y, z), root frames
+    "prim_edges",       # (E, 3) half-planes (n_x, n_z, d) of the flipper hulls: outside when n . (x, z) > d
+    "prim_eidx",        # (Q + 1,) primitive q owns prim_edges[prim_eidx[q]:prim_eidx[q + 1]]
     # flippers
     "flip_root",        # (nf,) root of each flipper's parent
     "flip_offset",      # (nf, 3) pivot in the parent's root frame, m
@@ -68,6 +74,7 @@ RobotArrays = namedtuple("RobotArrays", [
     "rho_b",            # largest distance of a bogie-borne sample from its pivot, m
     "base_radius",      # horizontal radius around the base origin that holds the chassis and tracks, m
     "reach",            # `RobotModel.reach`: horizontal radius any part can reach, m
+    "pose_radius",      # horizontal radius holding every shape of the pose solve (flippers at their start), m
 ])
 
 
@@ -141,6 +148,23 @@ def flipper_profile_chain(verts_xz: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(ring[:end + 1])
 
 
+def _points_in_base(points: np.ndarray, roots: np.ndarray, pivots: np.ndarray) -> np.ndarray:
+    """Root-frame points (P, 3) in the base frame with the bogies at zero."""
+    out = points.copy()
+    on = roots >= 0
+    out[on] += pivots[roots[on]]
+    return out
+
+
+def _subdivide(polygon: np.ndarray, spacing: float) -> np.ndarray:
+    """A closed polygon (C, 2) with points inserted along each edge at most ``spacing`` apart."""
+    out = []
+    for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / spacing)))
+        out.append(a + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (b - a))
+    return np.vstack(out)
+
+
 def _flipper_to_root(offset, direction, p, alpha):
     """Flipper-frame points (K, 3) at angle alpha in the parent's root frame."""
     c, s = np.cos(alpha), np.sin(alpha)
@@ -189,14 +213,16 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
                          dtype=float).reshape(nf, 3)
     fl_dir = np.array([float(f.direction) for f in robot.flippers])
     fl_start = np.array([f.start for f in robot.flippers], dtype=float)
-    verts, vidx, chains, cidx, pivot_corners = [], [0], [], [0], []
+    verts, vidx, chains, cidx, pivot_corners, profiles = [], [0], [], [0], [], []
     for f in robot.flippers:
         hull = flipper_hull_vertices(f)
         chain = flipper_profile_chain(hull[hull[:, 1] > 0][:, [0, 2]])
         chains.append(chain)
         cidx.append(cidx[-1] + len(chain))
         # the profile's corners (upper chain and its mirror image), on both lateral faces
-        prof = np.vstack([chain, chain[-2:0:-1] * [1.0, -1.0]])
+        polygon = np.vstack([chain, chain[-2:0:-1] * [1.0, -1.0]])
+        profiles.append(polygon)
+        prof = _subdivide(polygon, FLIPPER_EDGE_SPACING)
         v = np.vstack([np.column_stack([prof[:, 0], np.full(len(prof), y), prof[:, 1]])
                        for y in (-f.width / 2, f.width / 2)])
         on_pivot = np.hypot(v[:, 0], v[:, 2]) <= f.radius_pivot * (1 + 1e-9)
@@ -244,12 +270,35 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         prim_center.append(np.array([cx, cy, cz]))
         prim_half.append(np.array([t.length / 2, t.width / 2, t.wheel_radius]))
     n_base_pts = sum(len(p) for p in pts)
+    edges, eidx = [], [0, 0, *([0] * len(robot.tracks))]
+    for k, f in enumerate(robot.flippers):
+        # the flipper's hull at its start angle, for the terrain vertices of the pose solve: the
+        # half-planes of its side profile in the parent's x-z plane, over the flipper's width
+        prof = profiles[k]
+        q = _flipper_to_root(fl_offset[k], fl_dir[k], np.column_stack([prof[:, 0], np.zeros(len(prof)), prof[:, 1]]),
+                             fl_start[k])[:, [0, 2]]
+        centre = q.mean(axis=0)
+        for a, b in zip(q, np.roll(q, -1, axis=0)):
+            e = b - a
+            if np.hypot(*e) < 1e-12:
+                continue
+            nrm = np.array([e[1], -e[0]]) / np.hypot(*e)
+            if nrm @ ((a + b) / 2 - centre) < 0:
+                nrm = -nrm
+            edges.append([nrm[0], nrm[1], nrm @ a])
+        eidx.append(len(edges))
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        prim_root.append(fl_root[k])
+        prim_kind.append(2)
+        prim_center.append(np.array([(lo[0] + hi[0]) / 2, fl_offset[k][1], (lo[1] + hi[1]) / 2]))
+        prim_half.append(np.array([(hi[0] - lo[0]) / 2, f.width / 2, (hi[1] - lo[1]) / 2]))
     for k in range(nf):
-        v = verts[k][pivot_corners[k]:]  # the pivot wheel lies inside its track's wheel: never lowest
+        v = verts[k]
         pts.append(_flipper_to_root(fl_offset[k], fl_dir[k], v, fl_start[k]))
         roots.append(np.full(len(v), fl_root[k]))
     pts_all = np.ascontiguousarray(np.vstack(pts))
     roots_all = np.concatenate(roots).astype(np.int64)
+    pts_base = _points_in_base(pts_all, roots_all, pivots)
 
     # G's underside samples
     under, under_names = underside_samples(robot, spacing=clearance_spacing)
@@ -269,6 +318,7 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         pts=pts_all, pts_root=roots_all, n_base_pts=int(n_base_pts),
         prim_root=np.asarray(prim_root, np.int64), prim_kind=np.asarray(prim_kind, np.int64),
         prim_center=np.ascontiguousarray(np.vstack(prim_center)), prim_half=np.ascontiguousarray(np.vstack(prim_half)),
+        prim_edges=np.asarray(edges, dtype=float).reshape(-1, 3), prim_eidx=np.asarray(eidx, np.int64),
         flip_root=fl_root, flip_offset=np.ascontiguousarray(fl_offset), flip_dir=fl_dir, flip_start=fl_start,
         flip_lo=np.array([f.limits[0] for f in robot.flippers], dtype=float),
         flip_hi=np.array([f.limits[1] for f in robot.flippers], dtype=float),
@@ -281,6 +331,7 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         flip_com=np.ascontiguousarray(fl_com),
         under_pts=np.ascontiguousarray(under), under_root=under_root,
         scale=max(0.5 * robot.reach, 0.05), rho=rho, rho_b=rho_b, base_radius=_base_radius(robot), reach=float(robot.reach),
+        pose_radius=max(_base_radius(robot), float(np.hypot(pts_base[:, 0], pts_base[:, 1]).max()) + 0.05),
     )
     return CompiledRobot(robot=robot, arrays=arrays, n_bogies=nb, n_bogie_vars=coupling.shape[1], n_flippers=nf,
                          clearance_spacing=float(clearance_spacing))
