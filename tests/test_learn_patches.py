@@ -8,7 +8,8 @@ import pytest
 from tracktrav import InputError, Robot, Terrain
 from tracktrav.learn.patches import (SLOPE_LIMIT, FeatureRanges, check_ranges, make_patch, patch_half_size,
                                      roughness_limit, sample_specs)
-from tracktrav.learn.window import WindowMeasurer, window_features, wrap_angle
+from tracktrav.learn.window import WindowMeasurer, window_features
+from tracktrav.transforms import wrap_angle
 from tracktrav.terrain import generators
 from tracktrav.terrain.features import patch_features
 

@@ -49,12 +49,13 @@ class AssessOptions:
     friction : Coulomb coefficient robot-terrain. Paper: 50 (ODE). MuJoCo's elliptic cones are
         ill-conditioned at 50 and it buys nothing over 3 (no slip up to 71 degrees), so the default
         is 3; 50 stays available.
-    contact : MuJoCo's contact model (physics/scene.py, docs/physics-contact.md). ``"noslip"``
-        (default): friction that holds, pyramidal cones and MuJoCo's no-slip pass; 99 % of the
-        validation states come to rest within the step cap, a step costs 3-4 x more.
-        ``"elliptic"``: elliptic cones, impratio 3, as cheap as before; its soft friction creeps
-        on some rough ground (96 % at rest). Above friction 3 pyramids get soft along the
-        normal, so ``"noslip"`` uses the elliptic model there.
+    contact : MuJoCo's contact model (physics/scene.py, docs/physics-contact.md).
+        ``"elliptic"`` (default): elliptic cones, impratio 3, as cheap as before; 96 % of the
+        validation states come to rest within the step cap (92 % before), and planes rest within
+        0.3 mm of the geometric height. ``"noslip"``: friction that holds, pyramidal cones and
+        MuJoCo's no-slip pass; 99 % at rest, but a step costs 3-4 x more and the robot sinks
+        0.5-0.7 mm into a plane (the quasi-static oracle's 0.5 mm). Above friction 3 pyramids
+        get soft along the normal, so ``"noslip"`` uses the elliptic model there.
     drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
         The overlay is level with the best-fit plane of the terrain under the robot (bogies at 0).
     overlay_roll : rad added to the overlay's roll (default 0): a small change of the start, to
@@ -84,7 +85,7 @@ class AssessOptions:
     flipper_tolerance: float | None = 0.0005
     clearance_spacing: float = 0.02
     weights: tuple[float, float, float] | None = None
-    contact: str = "noslip"
+    contact: str = "elliptic"
 
     def __post_init__(self):
         for name, (low, high) in _RANGES.items():

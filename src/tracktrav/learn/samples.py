@@ -16,7 +16,8 @@ from ..errors import InputError, TracktravError
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from .patches import SampleSpec, make_patch, patch_half_size
-from .window import WindowMeasurer, envelope_geometry, inner_half_size, wrap_angle
+from ..transforms import wrap_angle
+from .window import WindowMeasurer, envelope_geometry, inner_half_size
 
 METHODS = ("physics", "quasistatic")
 EVALUATORS = ("assess", "synthetic")

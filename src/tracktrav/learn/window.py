@@ -24,6 +24,7 @@ import numpy as np
 from .._checks import check_positive
 from ..errors import InputError
 from ..terrain.dem import Terrain
+from ..transforms import wrap_angle
 
 #: A window needs at least this fraction of known cells to be measured.
 MIN_KNOWN_FRACTION = 0.5
@@ -80,11 +81,6 @@ class WindowFeatures:
     roughness: np.ndarray
     heading: np.ndarray
     valid: np.ndarray
-
-
-def wrap_angle(a):
-    """Wrap radians to [-pi, pi)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 
 
 class WindowMeasurer:
@@ -229,4 +225,4 @@ def window_features(terrain: Terrain, x, y, yaw, half_size: float) -> WindowFeat
 
 
 __all__ = ["WindowFeatures", "EnvelopeFeatures", "WindowMeasurer", "window_features", "envelope_geometry",
-           "inner_half_size", "wrap_angle"]
+           "inner_half_size"]

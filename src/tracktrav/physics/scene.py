@@ -222,7 +222,7 @@ class Scene:
 
 
 def get_scene(robot: RobotModel, n: int, resolution: float, height_range: float, timestep: float,
-              friction: float, contact_mode: str = "noslip") -> Scene:
+              friction: float, contact_mode: str = "elliptic") -> Scene:
     """A cached `Scene` for this robot, patch size and options (compiled on first use)."""
     contact = contact_for(contact_mode, friction)
     key = (robot, n, round(resolution, 12), _elevation_scale(height_range), timestep, friction, contact)

@@ -11,7 +11,7 @@ import numpy as np
 from ..robot.geometry import body_poses, collision_primitives, underside_samples
 from ..robot.model import RobotModel
 from ..terrain.features import fit_plane
-from ..transforms import matrix_from_rpy, quat_from_matrix, rot_z
+from ..transforms import matrix_from_rpy, quat_from_matrix, rpy_from_plane
 from .guards import check_step, warning_counts
 from .scene import Patch, Scene
 
@@ -54,9 +54,7 @@ def plane_orientation(patch: Patch, robot: RobotModel, x_local: float, y_local: 
     cx, cy = patch.frame.offset[:2]
     near = np.hypot(xs - cx - x_local, ys - cy - y_local) <= robot.reach
     plane = fit_plane(xs[near], ys[near], patch.heights_local[near])
-    normal = np.array([-plane.a, -plane.b, 1.0]) / np.hypot(np.hypot(plane.a, plane.b), 1.0)
-    n_h = rot_z(-yaw) @ normal
-    return float(np.arcsin(np.clip(-n_h[1], -1, 1))), float(np.arctan2(n_h[0], n_h[2]))
+    return rpy_from_plane(plane.a, plane.b, yaw)
 
 
 def overlay_height(patch: Patch, robot: RobotModel, x_local: float, y_local: float, yaw: float, roll: float,
