@@ -238,8 +238,9 @@ def test_corner_gap_derivative_by_alpha(name, smooth_grid):
         v0, v1 = a.flip_vidx[k], a.flip_vidx[k + 1]
         corners = np.ascontiguousarray(a.flip_verts[v0 + a.flip_pivot_corners[k]:v1])
 
-        def gaps(alpha):
-            return call(_flippers.corner_gaps, corners=corners, grid=smooth_grid, alpha=alpha, Af=Af, cf=cf)
+        def gaps(alpha):  # every corner evaluated (no skipping), on a slope bound of 0
+            return call(_flippers.corner_gaps, corners=corners, grid=smooth_grid, alpha=alpha, Af=Af, cf=cf,
+                        slope=0.0, at=np.zeros(len(corners)), reach=np.full(len(corners), -1.0), horizon=0.0)
 
         for alpha in np.linspace(a.flip_start[k], a.flip_start[k] + 1.2, 13):
             g0, d0, safe = gaps(alpha)

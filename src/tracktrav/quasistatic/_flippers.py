@@ -68,25 +68,34 @@ def flipper_frame(robot, k, R, T, cq, sq, Af, cf):
 
 
 @numba.njit(cache=True, nogil=True)
-def corner_gaps(corners, grid, alpha, Af, cf):
+def corner_gaps(corners, grid, alpha, Af, cf, slope, at, reach, horizon):
     """Gaps above the surface of a flipper's hull corners at angle alpha.
 
     Parameters
     ----------
     corners : ndarray (C, 3), the corners in the flipper frame that turning moves (off the pivot wheel).
     grid : TerrainGrid; alpha : rad; Af, cf : the flipper's frame (`flipper_frame`).
+    slope : bound of the terrain's slope |grad h| there.
+    at, reach : ndarray (>= C,): corner i was last evaluated at angle at[i], and cannot reach the
+        surface within reach[i] rad of it (its gap over its hinge radius times 1 + slope); corners
+        still more than ``horizon`` rad inside that range are skipped, the others evaluated and
+        their ranges renewed. Set reach < 0 to evaluate every corner.
+    horizon : rad, the turn the caller expects to take next (so skipped corners never cap it).
 
     Returns
     -------
-    (smallest gap m, its derivative by alpha m/rad, smallest gap / hinge radius): the last bounds
-    the turn (rad, times 1 / (1 + slope)) before any corner can reach the surface. NaN when a
-    corner is off the terrain.
+    (smallest gap m of the evaluated corners, its derivative by alpha m/rad, the turn from alpha in
+    rad that no corner can reach the surface within): NaN when a corner is off the terrain.
     """
     ca, sa = math.cos(alpha), math.sin(alpha)
     gmin = math.inf
     dmin = 0.0
     safe = math.inf
     for i in range(corners.shape[0]):
+        left = reach[i] - abs(alpha - at[i])
+        if left > horizon:
+            safe = min(safe, left)
+            continue
         p = corners[i]
         u0, u1, u2 = ca * p[0] + sa * p[2], p[1], -sa * p[0] + ca * p[2]
         wx = cf[0] + Af[0, 0] * u0 + Af[0, 1] * u1 + Af[0, 2] * u2
@@ -96,7 +105,9 @@ def corner_gaps(corners, grid, alpha, Af, cf):
         if h != h:
             return math.nan, math.nan, math.nan
         g = wz - h
-        safe = min(safe, g / math.sqrt(p[0] * p[0] + p[2] * p[2]))
+        r = g / (math.sqrt(p[0] * p[0] + p[2] * p[2]) * (1.0 + slope))
+        at[i], reach[i] = alpha, r
+        safe = min(safe, r)
         if g < gmin:
             d0, d2 = -sa * p[0] + ca * p[2], -ca * p[0] - sa * p[2]  # d(Ry(alpha) p)/dalpha
             gmin = g
@@ -183,12 +194,13 @@ def entry_angle(robot, grid, k, alpha0, Af, cf, out_vertex):
 
 
 @numba.njit(cache=True, nogil=True)
-def first_contact(robot, grid, k, slope, Af, cf, vertex):
+def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     """Algorithm 2 for flipper k: (angle rad, flag FREE / CONTACT / AT_LIMIT, vertex_contact).
 
     The angle is exact to `ANGLE_TOL` (the hull touches the surface, penetrating it by at most
     its tip radius times `ANGLE_TOL`); ``vertex_contact`` tells whether a terrain vertex (written to
-    ``vertex``) made the contact. NaN angle when a corner leaves the known terrain.
+    ``vertex``) made the contact. NaN angle when a corner leaves the known terrain. ``at``,
+    ``reach``: scratch of `corner_gaps`, one entry per corner.
     """
     a0 = robot.flip_start[k]
     a_hi = robot.flip_hi[k]
@@ -197,9 +209,13 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex):
     # the pivot wheel's corners turn onto each other: in contact at the start or never first
     v0, v1 = robot.flip_vidx[k], robot.flip_vidx[k + 1]
     n_pivot = robot.flip_pivot_corners[k]
-    g_pivot, _, _ = corner_gaps(robot.flip_verts[v0:v0 + n_pivot], grid, a0, Af, cf)
+    for i in range(v1 - v0):
+        reach[i] = -1.0
+    g_pivot, _, _ = corner_gaps(robot.flip_verts[v0:v0 + n_pivot], grid, a0, Af, cf, slope, at, reach, 0.0)
+    for i in range(v1 - v0):
+        reach[i] = -1.0
     corners = robot.flip_verts[v0 + n_pivot:v1]
-    g, d, safe = corner_gaps(corners, grid, a0, Af, cf)
+    g, d, safe = corner_gaps(corners, grid, a0, Af, cf, slope, at, reach, 0.0)
     if g != g or g_pivot != g_pivot:
         return math.nan, FREE, False
     if g <= TOUCH_GAP or g_pivot <= TOUCH_GAP:
@@ -207,12 +223,11 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex):
     lo, g_lo = a0, g
     hi, g_hi = math.nan, math.nan
     for _ in range(MAX_STEPS):
-        safe /= 1.0 + slope
         step = safe
         if d < 0.0:
             step = max(safe, min(-g_lo / d, 16.0 * safe))
         b = min(lo + step, a_lim)
-        gb, db, safe = corner_gaps(corners, grid, b, Af, cf)
+        gb, db, safe = corner_gaps(corners, grid, b, Af, cf, slope, at, reach, 2.0 * step)
         if gb != gb:
             return math.nan, FREE, False
         if gb <= TOUCH_GAP:
@@ -235,7 +250,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex):
         m = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
         if not (lo < m < hi):
             m = 0.5 * (lo + hi)
-        gm, _, _ = corner_gaps(corners, grid, m, Af, cf)
+        gm, _, _ = corner_gaps(corners, grid, m, Af, cf, slope, at, reach, hi - lo)
         if gm != gm:
             return math.nan, FREE, False
         if gm <= TOUCH_GAP:

@@ -46,7 +46,7 @@ Workspace = namedtuple("Workspace", [
     "R", "dRr", "dRp", "T", "cq", "sq", "pb",  # pose
     "theta_ref", "trial", "dx", "grad", "grad_t", "hq", "active", "lam", "row",  # solve
     "gaps", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b", "row_id", "prev_ids", "warm",  # constraints
-    "cand", "hull_index", "angles", "under", "Af", "cf", "vertex",  # stages 3-5
+    "cand", "hull_index", "angles", "under", "Af", "cf", "vertex", "corner_at", "corner_reach",  # stages 3-5
 ])
 
 
@@ -58,6 +58,9 @@ def new_workspace(robot, vertex_capacity):
     n_pts = robot.pts.shape[0]
     n_corners = robot.flip_verts.shape[0]
     n_cand = n_pts + vertex_capacity + n_corners + robot.flip_start.shape[0]
+    max_corners = 1
+    for k in range(robot.flip_start.shape[0]):
+        max_corners = max(max_corners, robot.flip_vidx[k + 1] - robot.flip_vidx[k])
     return Workspace(
         np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.ones(nb), np.zeros(nb), np.empty(3),
         np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64),
@@ -67,7 +70,7 @@ def new_workspace(robot, vertex_capacity):
         np.empty((n_pts + vertex_capacity + 2 * n, n)), np.empty(n_pts + vertex_capacity + 2 * n),
         np.empty(n_pts + vertex_capacity + 2 * n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
         np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
-        np.empty((3, 3)), np.empty(3), np.empty(3))
+        np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(max_corners), np.empty(max_corners))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -173,7 +176,8 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     flip_tol = opts[OPT_FLIP_TOL]
     for k in range(nf):
         flipper_frame(robot, k, ws.R, ws.T, ws.cq, ws.sq, ws.Af, ws.cf)
-        alpha, flag, by_vertex = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex)
+        alpha, flag, by_vertex = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex, ws.corner_at,
+                                               ws.corner_reach)
         if alpha != alpha:
             return S_LEFT_TERRAIN, iters, 0, 0
         if flip_tol < 0.0 and flag == CONTACT:
