@@ -17,6 +17,18 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _locate(rows, cols, origin_x, origin_y, inv_res, x, y):
+    """(inside, i, j, tx, ty): the square (i, j) holding world (x, y) and the position in it."""
+    fx = (x - origin_x) * inv_res
+    fy = (y - origin_y) * inv_res
+    if not (fx >= 0.0 and fx <= cols - 1.0 and fy >= 0.0 and fy <= rows - 1.0):
+        return False, 0, 0, 0.0, 0.0
+    j = min(int(fx), cols - 2)
+    i = min(int(fy), rows - 2)
+    return True, i, j, fx - j, fy - i
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def surface_height(heights, origin_x, origin_y, inv_res, x, y):
     """Height of the triangulated DEM at world (x, y).
 
@@ -31,15 +43,9 @@ def surface_height(heights, origin_x, origin_y, inv_res, x, y):
     -------
     float, metres; NaN outside the cell-centre bounds or on a triangle with an unknown corner.
     """
-    rows, cols = heights.shape
-    fx = (x - origin_x) * inv_res
-    fy = (y - origin_y) * inv_res
-    if not (fx >= 0.0 and fx <= cols - 1.0 and fy >= 0.0 and fy <= rows - 1.0):
+    inside, i, j, tx, ty = _locate(heights.shape[0], heights.shape[1], origin_x, origin_y, inv_res, x, y)
+    if not inside:
         return math.nan
-    j = min(int(fx), cols - 2)
-    i = min(int(fy), rows - 2)
-    tx = fx - j
-    ty = fy - i
     h00 = heights[i, j]
     h11 = heights[i + 1, j + 1]
     if tx >= ty:
@@ -56,15 +62,9 @@ def surface_height_gradient(heights, origin_x, origin_y, inv_res, x, y):
     (h, dh/dx, dh/dy) : metres and dimensionless; all NaN where `surface_height` is NaN. On a
     triangle edge the gradient is that of the triangle `surface_height` reads.
     """
-    rows, cols = heights.shape
-    fx = (x - origin_x) * inv_res
-    fy = (y - origin_y) * inv_res
-    if not (fx >= 0.0 and fx <= cols - 1.0 and fy >= 0.0 and fy <= rows - 1.0):
+    inside, i, j, tx, ty = _locate(heights.shape[0], heights.shape[1], origin_x, origin_y, inv_res, x, y)
+    if not inside:
         return math.nan, math.nan, math.nan
-    j = min(int(fx), cols - 2)
-    i = min(int(fy), rows - 2)
-    tx = fx - j
-    ty = fy - i
     h00 = heights[i, j]
     h11 = heights[i + 1, j + 1]
     if tx >= ty:
