@@ -34,8 +34,11 @@ GRAVITY = 9.81
 CULL_DISTANCE = 0.03
 #: terrain vertices within this margin (m) of a primitive's footprint are tested against it.
 VERTEX_MARGIN = 0.04
-#: the solve stops when an accepted step moves no sample more than this, metres.
+#: the solve stops when an accepted step moves no sample more than this, metres, or no more than
+#: NEWTON_TOL on the same support as the step before (a Newton step onto that support: the next
+#: one would be about NEWTON_TOL^2 / lever, under 1e-8 m).
 STEP_TOL = 1e-6
+NEWTON_TOL = 1e-4
 #: the trust region: mu starts at (weight / MU_START_STEP), stays within weight / [MU_MAX_STEP, MU_MIN_STEP].
 MU_START_STEP, MU_MAX_STEP, MU_MIN_STEP = 0.1, 10.0, 1e-9
 #: after an accepted step of length d, only gaps below max(TAU_MIN, 4 d) (m) enter the next QP: the
@@ -502,6 +505,9 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
             hq[3 + k] = mu * robot.rho_b ** 2
         status, k_act, n_act = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
         ws.n_near[2] += n_act
+        same_support = k_act == n_prev and n_warm == k_act
+        for u in range(k_act):
+            same_support = same_support and row_id[ws.active[u]] == ws.prev_ids[u]
         n_prev = k_act
         for u in range(k_act):
             ws.prev_ids[u] = row_id[ws.active[u]]
@@ -538,7 +544,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
             tau = max(TAU_MIN, 4.0 * step)
             if abs(theta[1]) > TIP_ANGLE or abs(theta[2]) > TIP_ANGLE:
                 return TIPPED, it + 1, nv
-            if step < STEP_TOL:
+            if step < STEP_TOL or (same_support and step < NEWTON_TOL):
                 return REST, it + 1, nv
         else:
             if step < STEP_TOL:
