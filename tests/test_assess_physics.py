@@ -203,7 +203,7 @@ def test_unknown_cells_beyond_the_robots_reach_are_a_void_it_cannot_rest_on(flat
 def test_unknown_cells_under_the_robot():
     h = generators.plane(3.0, 0.05).heights.copy()
     h[30, 30] = np.nan
-    with pytest.raises(InputError, match=r"unknown \(NaN\) cells"):
+    with pytest.raises(InputError, match=r"unknown terrain: NaN cells within the robot.s reach"):
         tracktrav.assess(Terrain(h, 0.05, (-1.5, -1.5)), Robot.load("talos"), 0.0, 0.0, 0.0)
 
 

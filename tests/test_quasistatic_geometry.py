@@ -189,7 +189,8 @@ import json, sys
 import numpy as np
 from tracktrav.options import AssessOptions
 from tracktrav.quasistatic import _kernel as K
-from tracktrav.quasistatic.solver import _kernel_options, _vertex_capacity, terrain_grid
+from tracktrav.quasistatic.solver import _kernel_options, _vertex_capacity
+from tracktrav.terrain.surface import grid_of as terrain_grid
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.loading import robot_from_yaml
 from tracktrav.terrain import generators as gen

@@ -21,7 +21,9 @@ from ..errors import InputError
 from ..robot.export import FREEJOINT, bogie_joint, flipper_joint, mjcf_robot
 from ..robot.geometry import collision_primitives
 from ..robot.model import RobotModel
+from .._checks import check_finite_float
 from ..terrain.dem import Terrain
+from ..terrain.surface import footprint_reason
 
 TERRAIN_GEOM = "terrain"
 _CACHE: dict = {}
@@ -250,19 +252,30 @@ UNKNOWN_DEPTH = 1.0  # m below the lowest known cell: where a simulated patch pu
 def extract_patch(terrain: Terrain, robot: RobotModel, x: float, y: float, margin: float) -> Patch:
     """The square patch around (x, y) that the scene simulates; `InputError` when it is unusable.
 
-    Every cell within the robot's reach (plus one cell) must be known. Unknown cells beyond it, in
-    the margin, become a void ``UNKNOWN_DEPTH`` below the lowest known cell: the robot can rest on
-    nothing it has not seen, and the DEM itself is left unchanged (its NaNs stay NaN for the costs).
+    Which states a DEM can answer is the rule both stabilisers share
+    (`tracktrav.terrain.surface.footprint_code`: the robot's reach plus a cell and a half on the map
+    and known). Cells of the patch beyond that, unknown or beyond the map's edge, become a void
+    ``UNKNOWN_DEPTH`` below the lowest known cell: the robot can rest on nothing it has not seen,
+    and the DEM itself is left unchanged (its NaNs stay NaN for the costs).
     """
-    patch = terrain.crop(x, y, patch_half_size(robot, margin))
-    h = patch.heights
+    x, y = check_finite_float(x, "x"), check_finite_float(y, "y")
+    reason = footprint_reason(terrain, x, y, robot.reach)
+    if reason:
+        raise InputError(f"state (x={x:.3f}, y={y:.3f}) cannot be assessed: {reason}")
+    res = terrain.resolution
+    half = int(np.ceil(patch_half_size(robot, margin) / res))
+    n = 2 * half + 1
+    jc = int(np.rint((x - terrain.origin[0]) / res))
+    ic = int(np.rint((y - terrain.origin[1]) / res))
+    h = np.full((n, n), np.nan)
+    rows, cols = terrain.shape
+    i0, j0 = ic - half, jc - half
+    si, sj = max(i0, 0), max(j0, 0)
+    ei, ej = min(i0 + n, rows), min(j0 + n, cols)
+    h[si - i0:ei - i0, sj - j0:ej - j0] = terrain.heights[si:ei, sj:ej]
+    patch = Terrain(h, res, (terrain.origin[0] + j0 * res, terrain.origin[1] + i0 * res))
     unknown = np.isnan(h)
     if unknown.any():
-        xs, ys = patch.xy_grid()
-        under = np.hypot(xs - x, ys - y) <= robot.reach + patch.resolution
-        if (unknown & under).any():
-            raise InputError(f"terrain has unknown (NaN) cells within {robot.reach:.2f} m of (x={x:.3f}, y={y:.3f}); "
-                             "the robot needs known ground under it")
         h = np.where(unknown, np.nanmin(h) - UNKNOWN_DEPTH, h)
     base = float(h.min())
     n = h.shape[0]

@@ -23,7 +23,7 @@ from ..robot.compiled import CompiledRobot, compile_robot
 from ..robot.geometry import body_poses
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
-from ..terrain.surface import TerrainGrid, grid_from_heights
+from ..terrain.surface import FOOTPRINT_OFF_MAP, FOOTPRINT_REASONS, FOOTPRINT_UNKNOWN, grid_of
 from ..transforms import matrix_from_rpy
 from . import _kernel as K
 from ._support import TIP_ANGLE
@@ -43,8 +43,8 @@ REASONS = {
     K.S_TIPPED: (f"tipped over: roll or pitch past {math.degrees(TIP_ANGLE):.0f} deg, or the centre of mass "
                  "outside the support polygon (A > 1)"),
     K.S_LEFT_TERRAIN: "left the terrain: a part of the robot reached unknown terrain during the solve",
-    K.S_OFF_MAP: "off map: the robot's reach (plus a cell and a half) extends beyond the terrain",
-    K.S_UNKNOWN: "unknown terrain: NaN cells within the robot's reach",
+    K.S_OFF_MAP: FOOTPRINT_REASONS[FOOTPRINT_OFF_MAP],
+    K.S_UNKNOWN: FOOTPRINT_REASONS[FOOTPRINT_UNKNOWN],
     K.S_NON_FINITE: "non-finite state: x, y and yaw must be finite numbers",
 }
 #: the kernel statuses that are results (the others are invalid states)
@@ -90,22 +90,6 @@ class QuasiStaticBatch:
     @property
     def reason(self) -> list[str]:
         return [REASONS[int(c)] for c in self.code]
-
-
-_GRIDS: dict = {}
-
-
-def terrain_grid(terrain: Terrain) -> TerrainGrid:
-    """The `TerrainGrid` of a terrain, cached while the same heights array is in use."""
-    key = id(terrain.heights)
-    hit = _GRIDS.get(key)
-    if hit is not None and hit[0] is terrain.heights:
-        return hit[1]
-    grid = grid_from_heights(terrain.heights, terrain.origin, terrain.resolution)
-    if len(_GRIDS) > 8:
-        _GRIDS.clear()
-    _GRIDS[key] = (terrain.heights, grid)
-    return grid
 
 
 def _check(terrain, robot, options) -> AssessOptions:
@@ -155,7 +139,7 @@ def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOp
     options = _check(terrain, robot, options)
     states = check_states(states)
     compiled = compile_robot(robot, float(options.clearance_spacing))
-    grid = terrain_grid(terrain)
+    grid = grid_of(terrain)
     opts = _kernel_options(robot, options)
     cap = _vertex_capacity(compiled, terrain.resolution)
     n, nb, nf = len(states), compiled.n_bogies, compiled.n_flippers

@@ -188,3 +188,32 @@ def footprint_code(grid, x, y, reach):
         for bj in range(j_lo // SLOPE_BLOCK, j_hi // SLOPE_BLOCK + 1):
             smax = max(smax, blocks[bi, bj])
     return FOOTPRINT_OK, smax
+
+
+#: one-line reasons of the footprint codes: the same words for both stabilisers
+FOOTPRINT_REASONS = {
+    FOOTPRINT_OFF_MAP: ("off map: the pose is too near the terrain edge or outside it (the robot's reach plus a "
+                        "cell and a half must lie on the terrain)"),
+    FOOTPRINT_UNKNOWN: "unknown terrain: NaN cells within the robot's reach (plus a cell and a half)",
+}
+
+_GRIDS: dict = {}
+
+
+def grid_of(terrain) -> TerrainGrid:
+    """The `TerrainGrid` of a `Terrain`, cached while the same heights array is in use."""
+    key = id(terrain.heights)
+    hit = _GRIDS.get(key)
+    if hit is not None and hit[0] is terrain.heights:
+        return hit[1]
+    grid = grid_from_heights(terrain.heights, terrain.origin, terrain.resolution)
+    if len(_GRIDS) > 8:
+        _GRIDS.clear()
+    _GRIDS[key] = (terrain.heights, grid)
+    return grid
+
+
+def footprint_reason(terrain, x: float, y: float, reach: float) -> str:
+    """Why the DEM cannot answer a state at (x, y) ("" when it can): `footprint_code`'s rule."""
+    code, _ = footprint_code(grid_of(terrain), float(x), float(y), float(reach))
+    return FOOTPRINT_REASONS.get(int(code), "")
