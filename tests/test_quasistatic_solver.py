@@ -234,3 +234,12 @@ def test_bad_input_messages(talos, call, message):
     with pytest.raises(InputError) as err:
         call(terrain, talos)
     assert message in str(err.value)
+
+
+@pytest.mark.parametrize("method", ["quasistatic", "physics"])
+def test_a_yaw_that_holds_no_angle_is_refused(talos, method):
+    terrain = gen.plane(4.0, 0.05)
+    b = assess_many(terrain, talos, [(0.0, 0.0, 1e308), (0.0, 0.0, 0.0)], method=method, workers=1)
+    assert b.valid.tolist() == [False, True] and "|yaw| at most 1e6 rad" in b.reason[0]
+    with pytest.raises(InputError, match=r"yaw must be within \+/-1e\+06 rad"):
+        assess(terrain, talos, 0.0, 0.0, 1e308, method=method)

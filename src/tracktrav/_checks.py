@@ -39,6 +39,21 @@ def check_non_negative(value, name: str) -> float:
     return out
 
 
+#: |yaw| beyond this (rad) holds no angle any more (its float spacing exceeds a degree): refused.
+YAW_LIMIT = 1e6
+
+
+def check_state(x, y, yaw) -> tuple[float, float, float]:
+    """One prescribed state (x, y, yaw) as finite floats, |yaw| <= `YAW_LIMIT`; `InputError` otherwise."""
+    x, y = check_finite_float(x, "x"), check_finite_float(y, "y")
+    return x, y, check_magnitude(yaw, "yaw", YAW_LIMIT, " rad")
+
+
+def usable_states(states: np.ndarray) -> np.ndarray:
+    """(N,) bool: rows of finite numbers with |yaw| <= `YAW_LIMIT` (the others are invalid rows)."""
+    return np.isfinite(states).all(axis=1) & (np.abs(states[:, 2]) <= YAW_LIMIT)
+
+
 def check_states(states, name: str = "states") -> np.ndarray:
     """Return ``states`` as a float64 array of shape (N, 3) holding (x, y, yaw)."""
     try:

@@ -13,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from ._checks import check_finite_float, check_states
+from ._checks import check_state, check_states, usable_states
 from .costs import angle_stability, ground_clearance, orientation_cost
 from .errors import InputError, TracktravError
 from .options import AssessOptions
@@ -74,7 +74,7 @@ def assess(terrain: Terrain, robot: RobotModel, x, y, yaw, *, method: str = "phy
         The simulation diverged (the message holds the state).
     """
     options = _check_inputs(terrain, robot, method, options)
-    x, y, yaw = (check_finite_float(v, name) for v, name in ((x, "x"), (y, "y"), (yaw, "yaw")))
+    x, y, yaw = check_state(x, y, yaw)
     t0 = time.perf_counter()
     if method == "quasistatic":
         from . import quasistatic
@@ -166,9 +166,9 @@ def assess_many(terrain: Terrain, robot: RobotModel, states, *, method: str = "p
         return _batch_quasistatic(terrain, robot, states, options)
     batch = BatchAssessment.empty("physics", states, [f.name for f in robot.flippers], len(robot.bogie_tracks),
                                   drift_modelled=True)
-    finite = np.isfinite(states).all(axis=1)
+    finite = usable_states(states)
     for i in np.nonzero(~finite)[0]:
-        batch.reason[i] = "state is not finite (x, y, yaw must be numbers)"
+        batch.reason[i] = "state is not finite (x, y, yaw must be numbers, |yaw| at most 1e6 rad)"
     todo = np.nonzero(finite)[0]
     workers = (os.cpu_count() or 1) if workers is None else max(1, int(workers))
     chunk = max(1, min(64, len(todo) // (4 * workers) or 1))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .._checks import check_finite_float, check_states
+from .._checks import check_state, check_states, usable_states
 from ..costs.orientation import check_weights
 from ..errors import InputError
 from ..options import AssessOptions
@@ -45,7 +45,7 @@ REASONS = {
     K.S_LEFT_TERRAIN: "left the terrain: a part of the robot reached unknown terrain during the solve",
     K.S_OFF_MAP: FOOTPRINT_REASONS[FOOTPRINT_OFF_MAP],
     K.S_UNKNOWN: FOOTPRINT_REASONS[FOOTPRINT_UNKNOWN],
-    K.S_NON_FINITE: "non-finite state: x, y and yaw must be finite numbers",
+    K.S_NON_FINITE: "non-finite state: x, y and yaw must be finite numbers, |yaw| at most 1e6 rad",
 }
 #: the kernel statuses that are results (the others are invalid states)
 RESULTS = (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED, K.S_LEFT_TERRAIN)
@@ -138,6 +138,9 @@ def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOp
     """
     options = _check(terrain, robot, options)
     states = check_states(states)
+    usable = usable_states(states)
+    if not usable.all():  # the kernel calls non-finite rows non-finite; a yaw of 1e308 rad joins them
+        states = np.where(usable[:, None], states, np.nan)
     compiled = compile_robot(robot, float(options.clearance_spacing))
     grid = grid_of(terrain)
     opts = _kernel_options(robot, options)
@@ -200,7 +203,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         marks those invalid instead).
     """
     options = _check(terrain, robot, options)
-    x, y, yaw = (check_finite_float(v, name) for v, name in ((x, "x"), (y, "y"), (yaw, "yaw")))
+    x, y, yaw = check_state(x, y, yaw)
     t0 = time.perf_counter()
     b = stable_states(terrain, robot, np.array([[x, y, yaw]]), options)
     c = int(b.code[0])
