@@ -162,9 +162,9 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_bas
     Primitive kind 0: the chassis box seen from below (the vertex's depth under its bottom face,
     when under the face and below the box's top); kind 1: a track, the stadium of radius r around
     its axle segment over its width; kind 2: a flipper's hull at its start angle (the largest
-    distance outside its side profile's edges, over its width); +inf where the test does not apply. Each applicable vertex
-    with a gap below ``tau`` (m) writes its gradient by theta as a row of ``A`` and -gap into ``b``
-    (rows 0..; the others use row m as scratch).
+    distance outside its side profile's edges, over its width); +inf where the test does not
+    apply. Each applicable vertex with a gap below ``tau`` (m) writes its gradient by theta as a
+    row of ``A`` and -gap into ``b`` (rows 0..; the others use row m as scratch).
 
     Parameters
     ----------

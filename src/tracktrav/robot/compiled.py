@@ -330,8 +330,8 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         flip_half_width=np.array([f.width / 2 for f in robot.flippers], dtype=float),
         flip_com=np.ascontiguousarray(fl_com),
         under_pts=np.ascontiguousarray(under), under_root=under_root,
-        scale=max(0.5 * robot.reach, 0.05), rho=rho, rho_b=rho_b, base_radius=_base_radius(robot), reach=float(robot.reach),
-        pose_radius=max(_base_radius(robot), float(np.hypot(pts_base[:, 0], pts_base[:, 1]).max()) + 0.05),
+        scale=max(0.5 * robot.reach, 0.05), rho=rho, rho_b=rho_b, base_radius=_base_radius(robot),
+        reach=float(robot.reach), pose_radius=max(_base_radius(robot), float(np.hypot(pts_base[:, 0], pts_base[:, 1]).max()) + 0.05),
     )
     return CompiledRobot(robot=robot, arrays=arrays, n_bogies=nb, n_bogie_vars=coupling.shape[1], n_flippers=nf,
                          clearance_spacing=float(clearance_spacing))
