@@ -42,6 +42,8 @@ N_FLOAT = 10
 # entries of the options array
 OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER = range(5)
 
+#: Per-thread buffers of `solve_state` (`new_workspace`); ``n_near`` holds the near sample and vertex
+#: counts and, in [2], a running count of QP activations (a diagnostic).
 Workspace = namedtuple("Workspace", [
     "R", "dRr", "dRp", "T", "cq", "sq", "pb",  # pose
     "theta_ref", "trial", "dx", "grad", "grad_t", "hq", "active", "lam", "row",  # solve

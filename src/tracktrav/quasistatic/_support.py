@@ -8,10 +8,11 @@ potential energy without penetration:
     subject to gap_i(theta) >= 0 for every contact sample and terrain vertex, s_lo <= s <= s_hi
 
 where a sample's gap is its height above the DEM's surface and a vertex's gap its distance outside
-the chassis's bottom face or a track's stadium (so a sharp terrain corner cannot slip between
-samples). The solution rests on a few active constraints (the support). It is found by a
-sequential QP: linearise the gaps near the robot, take the step of `tracktrav.quasistatic._qp`
-with a proximal term mu |dtheta|^2 (a trust region), lower the robot until it touches again,
+the chassis's bottom face, a track's stadium or a flipper's hull at its start angle (so a sharp
+terrain corner cannot slip between samples). The solution rests on a few active constraints (the
+support). It is found by a sequential QP: linearise the gaps near the robot, take the step of
+`tracktrav.quasistatic._qp` with a proximal term mu |dtheta|^2 (a trust region; warm-started with
+the rows active in the last step), lower the robot until it touches again,
 accept the step when U went down (then mu shrinks and the steps become Newton steps onto the
 active set), else grow mu. Every iterate touches the terrain and none penetrates it, so U is
 compared between feasible poses only.
@@ -41,10 +42,6 @@ STEP_TOL = 1e-6
 NEWTON_TOL = 1e-4
 #: the trust region: mu starts at (weight / MU_START_STEP), stays within weight / [MU_MAX_STEP, MU_MIN_STEP].
 MU_START_STEP, MU_MAX_STEP, MU_MIN_STEP = 0.1, 10.0, 1e-9
-#: after an accepted step of length d, only gaps below max(TAU_MIN, 4 d) (m) enter the next QP: the
-#: others cannot become active in a step of that size (and a step that still meets one is re-lowered
-#: and re-tried with them).
-TAU_MIN = 0.03
 #: a roll or pitch beyond this (rad) means the robot turned over: the solve stops.
 TIP_ANGLE = math.radians(75.0)
 
@@ -464,7 +461,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
     shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
     theta[0] -= shift
     _collect_near(n_pts, ws, nv, shift)
-    tau = CULL_DISTANCE
     ref = ws.theta_ref
     for a in range(n):
         ref[a] = theta[a]
@@ -478,8 +474,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
         set_frame(theta, x, y, yaw, coupling, frame)
         # linearised gaps of the near samples and vertices, and the bogie limits
         row_id = ws.row_id
-        _, n_s = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], True, A, b, ws.gaps, tau, row_id)
-        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, tau,
+        _, n_s = sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], True, A, b, ws.gaps, CULL_DISTANCE, row_id)
+        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, CULL_DISTANCE,
                              row_id[n_s:], n_pts)
         m = n_s + n_v
         for k in range(ns):
@@ -541,7 +537,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
                 ws.grad[a] = ws.grad_t[a]
             U = U_t
             mu = max(mu * 0.25, weight / MU_MAX_STEP)
-            tau = max(TAU_MIN, 4.0 * step)
             if abs(theta[1]) > TIP_ANGLE or abs(theta[2]) > TIP_ANGLE:
                 return TIPPED, it + 1, nv
             if step < STEP_TOL or (same_support and step < NEWTON_TOL):
@@ -549,9 +544,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
         else:
             if step < STEP_TOL:
                 return REST, it + 1, nv  # no step of any size lowers U: a minimum
-            if tau < CULL_DISTANCE:
-                tau = CULL_DISTANCE  # retry with every near constraint before shrinking the step
-                continue
             mu *= 4.0
             if mu > weight / MU_MIN_STEP:
                 return REST, it + 1, nv
