@@ -87,6 +87,7 @@ def corner_gaps(corners, grid, alpha, Af, cf, slope, at, reach, horizon):
     rad that no corner can reach the surface within): NaN when a corner is off the terrain.
     """
     ca, sa = math.cos(alpha), math.sin(alpha)
+    heights, ox, oy, inv_res = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
     gmin = math.inf
     dmin = 0.0
     safe = math.inf
@@ -100,7 +101,7 @@ def corner_gaps(corners, grid, alpha, Af, cf, slope, at, reach, horizon):
         wx = cf[0] + Af[0, 0] * u0 + Af[0, 1] * u1 + Af[0, 2] * u2
         wy = cf[1] + Af[1, 0] * u0 + Af[1, 1] * u1 + Af[1, 2] * u2
         wz = cf[2] + Af[2, 0] * u0 + Af[2, 1] * u1 + Af[2, 2] * u2
-        h, hx, hy = surface_height_gradient(grid.heights, grid.origin_x, grid.origin_y, grid.inv_res, wx, wy)
+        h, hx, hy = surface_height_gradient(heights, ox, oy, inv_res, wx, wy)
         if h != h:
             return math.nan, math.nan, math.nan
         g = wz - h

@@ -95,6 +95,7 @@ def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hi
             com[r] += robot.mass[j] * (T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2])
         mtot += robot.mass[j]
     cand = ws.cand
+    verts = robot.flip_verts
     nc = 0
     for k in range(nf):
         flipper_frame(robot, k, R, T, cq, sq, ws.Af, ws.cf)
@@ -107,7 +108,7 @@ def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hi
             com[r] += mk * (cf[r] + Af[r, 0] * u0 + Af[r, 1] * u1 + Af[r, 2] * u2)
         mtot += mk
         for i in range(robot.flip_vidx[k], robot.flip_vidx[k + 1]):
-            p = robot.flip_verts[i]
+            p = verts[i]
             u0, u1, u2 = ca * p[0] + sa * p[2], p[1], -sa * p[0] + ca * p[2]
             wx = cf[0] + Af[0, 0] * u0 + Af[0, 1] * u1 + Af[0, 2] * u2
             wy = cf[1] + Af[1, 0] * u0 + Af[1, 1] * u1 + Af[1, 2] * u2
@@ -122,15 +123,17 @@ def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hi
         com[r] /= mtot
     # chassis and tracks: samples and vertices at the final pose (`lift_out` left their gaps in ws);
     # the flippers' samples at their start angles are not the final flippers
+    gaps, vgaps, vbuf, kinds = ws.gaps, ws.vgaps, ws.vbuf, robot.prim_kind
+    pts, roots, pivots = robot.pts, robot.pts_root, robot.bogie_pivot
     for i in range(robot.n_base_pts):
-        if ws.gaps[i] < CONTACT_GAP:
-            to_base(robot.pts[i], robot.pts_root[i], robot.bogie_pivot, cq, sq, pb)
+        if gaps[i] < CONTACT_GAP:
+            to_base(pts[i], roots[i], pivots, cq, sq, pb)
             for r in range(3):
                 cand[nc, r] = T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2]
             nc += 1
     for t in range(nv):  # the flippers' hulls at their start angles are not the final flippers
-        if ws.vgaps[t] < CONTACT_GAP and robot.prim_kind[int(ws.vbuf[t, 3])] != 2:
-            cand[nc, 0], cand[nc, 1], cand[nc, 2] = ws.vbuf[t, 0], ws.vbuf[t, 1], ws.vbuf[t, 2]
+        if vgaps[t] < CONTACT_GAP and kinds[int(vbuf[t, 3])] != 2:
+            cand[nc, 0], cand[nc, 1], cand[nc, 2] = vbuf[t, 0], vbuf[t, 1], vbuf[t, 2]
             nc += 1
     return com, nc
 
@@ -194,9 +197,10 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     com, nc = _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hits)
     # costs
     R, T, pb = ws.R, ws.T, ws.pb
-    under = ws.under
-    for i in range(robot.under_pts.shape[0]):
-        to_base(robot.under_pts[i], robot.under_root[i], robot.bogie_pivot, ws.cq, ws.sq, pb)
+    under, under_pts, under_root, pivots, cq, sq = ws.under, robot.under_pts, robot.under_root, robot.bogie_pivot, \
+        ws.cq, ws.sq
+    for i in range(under_pts.shape[0]):
+        to_base(under_pts[i], under_root[i], pivots, cq, sq, pb)
         for r in range(3):
             under[i, r] = T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2]
     out_f[Z], out_f[ROLL], out_f[PITCH] = theta[0], theta[1], theta[2]

@@ -335,7 +335,23 @@ def gather_vertices(robot, grid, R, T, radius, vbuf):
     rc = radius * grid.inv_res
     n = 0
     cap = vbuf.shape[0]
+    # each primitive's footprint in the base frame (bogies at zero), grown by the margin, and their union
     n_prim = robot.prim_kind.shape[0]
+    box = np.empty((n_prim, 4))
+    x_lo = y_lo = math.inf
+    x_hi = y_hi = -math.inf
+    for q in range(n_prim):
+        root = robot.prim_root[q]
+        c0, c1 = robot.prim_center[q, 0], robot.prim_center[q, 1]
+        if root >= 0:
+            c0 += robot.bogie_pivot[root, 0]
+            c1 += robot.bogie_pivot[root, 1]
+        hx = robot.prim_half[q, 0] + (robot.prim_half[q, 2] if robot.prim_kind[q] == 1 else 0.0) + VERTEX_MARGIN
+        hy = robot.prim_half[q, 1] + VERTEX_MARGIN
+        box[q, 0], box[q, 1], box[q, 2], box[q, 3] = c0, c1, hx, hy
+        x_lo, x_hi = min(x_lo, c0 - hx), max(x_hi, c0 + hx)
+        y_lo, y_hi = min(y_lo, c1 - hy), max(y_hi, c1 + hy)
+    r00, r10, r20, r01, r11, r21 = R[0, 0], R[1, 0], R[2, 0], R[0, 1], R[1, 1], R[2, 1]
     i_lo, i_hi = max(0, int(math.ceil(fy - rc))), min(rows - 1, int(math.floor(fy + rc)))
     j_lo, j_hi = max(0, int(math.ceil(fx - rc))), min(cols - 1, int(math.floor(fx + rc)))
     for i in range(i_lo, i_hi + 1):
@@ -346,17 +362,12 @@ def gather_vertices(robot, grid, R, T, radius, vbuf):
                 continue
             dx = grid.origin_x + j * res - T[0]
             dz = h - T[2]
-            w0 = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-            w1 = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+            w0 = r00 * dx + r10 * dy + r20 * dz
+            w1 = r01 * dx + r11 * dy + r21 * dz
+            if w0 < x_lo or w0 > x_hi or w1 < y_lo or w1 > y_hi:
+                continue
             for q in range(n_prim):
-                root = robot.prim_root[q]
-                c0, c1 = robot.prim_center[q, 0], robot.prim_center[q, 1]
-                if root >= 0:
-                    c0 += robot.bogie_pivot[root, 0]
-                    c1 += robot.bogie_pivot[root, 1]
-                hx = robot.prim_half[q, 0] + (robot.prim_half[q, 2] if robot.prim_kind[q] == 1 else 0.0)
-                if (abs(w0 - c0) <= hx + VERTEX_MARGIN and abs(w1 - c1) <= robot.prim_half[q, 1] + VERTEX_MARGIN
-                        and n < cap):
+                if abs(w0 - box[q, 0]) <= box[q, 2] and abs(w1 - box[q, 1]) <= box[q, 3] and n < cap:
                     vbuf[n, 0], vbuf[n, 1], vbuf[n, 2], vbuf[n, 3] = dx + T[0], dy + T[1], h, q
                     n += 1
     return n
@@ -382,16 +393,17 @@ def _evaluate(robot, grid, ws, frame, nv, use_near):
 @numba.njit(cache=True, nogil=True)
 def _collect_near(n_pts, ws, nv, shift):
     """Near lists: samples and vertices within `CULL_DISTANCE` of the terrain once lowered by shift."""
+    gaps, near, vgaps, vnear = ws.gaps, ws.near, ws.vgaps, ws.vnear  # locals: no lookup per element
     n = 0
     for i in range(n_pts):
-        if ws.gaps[i] - shift < CULL_DISTANCE:
-            ws.near[n] = i
+        if gaps[i] - shift < CULL_DISTANCE:
+            near[n] = i
             n += 1
     ws.n_near[0] = n
     n = 0
     for k in range(nv):
-        if ws.vgaps[k] - shift < CULL_DISTANCE:
-            ws.vnear[n] = k
+        if vgaps[k] - shift < CULL_DISTANCE:
+            vnear[n] = k
             n += 1
     ws.n_near[1] = n
 
