@@ -618,3 +618,38 @@ def test_notched_nist_tiles_have_their_junction_seam_closed(shared_data):
             assert min(left[i], right[i]) - 1e-9 <= h <= max(left[i], right[i]) + 1e-9
             checked += 1
     assert checked > 20
+
+
+LIBRARY_BATCH = """
+import numpy as np
+from tracktrav import Robot, assess_many
+from tracktrav.terrain import generators
+terrain = generators.rough(6.0, 0.05, roughness=0.03, correlation_length=0.3, rng=0)
+rng = np.random.default_rng(0)
+states = np.column_stack([rng.uniform(-2, 2, 4000), rng.uniform(-2, 2, 4000), rng.uniform(-3, 3, 4000)])
+assess_many(terrain, Robot.load("talos"), states, method="physics", workers=2)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
+def test_a_library_batch_s_workers_die_with_their_parent():
+    """Not only the CLI: a program of its own calling assess_many loses its pool when killed."""
+    job = subprocess.Popen([sys.executable, "-c", LIBRARY_BATCH], env={**os.environ, "PYTHONPATH": SRC},
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline, workers = time.time() + 120, []
+        while len(workers) < 2 and time.time() < deadline and job.poll() is None:
+            time.sleep(0.2)
+            workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(job.pid)], capture_output=True,
+                                                      text=True).stdout.split()]
+        assert job.poll() is None and len(workers) >= 2
+        time.sleep(1.0)
+        job.kill()
+        job.wait(30)
+        deadline = time.time() + 10
+        while any(_alive(p) for p in workers) and time.time() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in workers)
+    finally:
+        job.kill()
+        job.wait()

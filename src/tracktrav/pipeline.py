@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from ._checks import check_state, check_states, usable_states
+from ._procs import die_with_parent
 from .costs import angle_stability, ground_clearance, orientation_cost
 from .errors import InputError, TracktravError
 from .options import AssessOptions
@@ -178,7 +179,9 @@ def assess_many(terrain: Terrain, robot: RobotModel, states, *, method: str = "p
         if workers == 1 or len(jobs) <= 1:
             _collect(batch, map(_physics_chunk, jobs), bar)
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            # the workers die with this process, however it ends (library callers too, not only the CLI)
+            with ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent,
+                                     initargs=(os.getpid(),)) as pool:
                 _collect(batch, pool.map(_physics_chunk, jobs), bar)
     return batch
 
