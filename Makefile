@@ -1,4 +1,5 @@
 # Two entry points: `make demo` and `make test`. Each creates .venv and installs what it needs.
+# Also: `make lint` (ruff, as CI runs it) and `make test-fast` (the suite without the slow tests).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -10,7 +11,7 @@ STAMP := $(VENV)/.installed
 GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6
 TEST_PACKAGES := $(GL_PACKAGES) chromium fonts-dejavu-core
 
-.PHONY: demo test bench clean
+.PHONY: demo test test-fast lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,9 +29,17 @@ test: $(STAMP)
 	@bash tools/system-packages.sh $(TEST_PACKAGES)
 	$(BIN)/python -m pytest -q
 
+# a quick local loop: everything but the tests marked slow (make test and CI run those too)
+test-fast: $(STAMP)
+	@bash tools/system-packages.sh $(TEST_PACKAGES)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests
+
 bench: $(STAMP)
 	@bash tools/system-packages.sh $(GL_PACKAGES)
 	$(BIN)/python bench/run_all.py
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache

@@ -7,6 +7,8 @@ axes); a column-major ``Float32MultiArray`` holds ``M[i, j]`` at ``data[j * size
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from rosbags.highlevel import AnyReader
 

@@ -7,15 +7,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+TEST_DATA = Path(__file__).resolve().parent / "data"
 SHARED_DATA = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data").resolve()
 
 
+def real_file(relative: str) -> Path:
+    """A real data file by its path under a data folder: ``tests/data`` first, then ``../shared/data``.
+
+    The small files live in ``tests/data`` (so a fresh clone runs their tests); files too large to
+    keep in the repository are only in ``../shared/data``, and their tests skip where the checkout
+    has no ``shared/`` beside it.
+    """
+    for root in (TEST_DATA, SHARED_DATA):
+        path = root / relative
+        if path.exists():
+            return path
+    pytest.skip(f"real data file {relative} is in neither tests/data nor the shared data at {SHARED_DATA}")
+
+
 @pytest.fixture
-def shared_data() -> Path:
-    """The real terrain files of ../shared/data (skips where the checkout has no shared/ beside it)."""
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"shared data folder not found at {SHARED_DATA}")
-    return SHARED_DATA
+def data_file():
+    """``real_file`` as a fixture: ``data_file("nist/stepfield.dae")`` -> Path (skips when neither folder has it)."""
+    return real_file
 
 
 def assert_angle_close(actual_rad, expected_rad, tol_deg, what="angle"):

@@ -331,7 +331,7 @@ def test_bad_max_radius_is_rejected(radius):
 
 
 # ----------------------------------------------------------------------------------- real terrain
-def test_real_heightmap_matches_brute_force(shared_data):
+def test_real_heightmap_matches_brute_force(data_file):
     """grid_map's demo heightmap (ANYbotics/grid_map, grid_map_demos/data/terrain.png, BSD-3-Clause)."""
     pytest.importorskip("PIL")
     from tracktrav.robot.geometry import underside_samples
@@ -339,7 +339,7 @@ def test_real_heightmap_matches_brute_force(shared_data):
     from tracktrav.terrain.io.image import read_heightmap
     from tracktrav.transforms import matrix_from_rpy
 
-    terrain = read_heightmap(shared_data / "gridmap" / "terrain.png", height_range=(0.0, 1.0), resolution=0.05)
+    terrain = read_heightmap(data_file("gridmap/terrain.png"), height_range=(0.0, 1.0), resolution=0.05)
     rng = np.random.default_rng(21)
     samples, _ = underside_samples(load_robot("talos"), 0.04)
     for _ in range(3):

@@ -215,7 +215,8 @@ def _alive(pid):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
-@pytest.mark.parametrize("kind, sig", [("fork", signal.SIGKILL), ("spawn", signal.SIGKILL), ("fork", signal.SIGTERM)])
+@pytest.mark.parametrize("kind, sig", [("fork", signal.SIGKILL), pytest.param("spawn", signal.SIGKILL, marks=pytest.mark.slow),
+                                       ("fork", signal.SIGTERM)])
 def test_workers_die_with_their_parent(tmp_path, kind, sig):
     script = tmp_path / "parent.py"
     script.write_text(ORPHAN_SCRIPT.format(src=SRC))
@@ -486,12 +487,12 @@ def test_import_resolution_out_of_range(capsys, tmp_path):
 
 # ---------------------------------------------------------------- real terrain that should just work
 @pytest.mark.parametrize("tile, resolution", [("full_ramp", 0.025), ("full_ramp", 0.03), ("half_ramp", 0.025)])
-def test_nist_tiles_abut_at_their_junctions(shared_data, tile, resolution):
+def test_nist_tiles_abut_at_their_junctions(data_file, tile, resolution):
     from tracktrav.terrain.io.importer import import_terrain
     from tracktrav.terrain.meshes import JUNCTION_OVERLAP
 
     # before the fix these tilings had a line of unknown cells along x = 0 (184, 155 and 46 cells)
-    layers = import_terrain(shared_data / "nist" / f"{tile}.dae", resolution, tile=(2, 2))
+    layers = import_terrain(data_file(f"nist/{tile}.dae"), resolution, tile=(2, 2))
     t = layers.terrain
     xs, ys = t.xy_grid()
     seam = (np.abs(xs) < resolution) | (np.abs(ys) < resolution)
@@ -502,9 +503,9 @@ def test_nist_tiles_abut_at_their_junctions(shared_data, tile, resolution):
     assert JUNCTION_OVERLAP <= 0.01 * resolution  # the overlap changes no cell
 
 
-def test_assessment_at_a_nist_junction_needs_no_max_hole(shared_data, capsys, tmp_path):
+def test_assessment_at_a_nist_junction_needs_no_max_hole(data_file, capsys, tmp_path):
     out = tmp_path / "arena.npz"
-    code, _, err = run(capsys, "terrain", "import", shared_data / "nist" / "full_ramp.dae", "--tile", "3x3",
+    code, _, err = run(capsys, "terrain", "import", data_file("nist/full_ramp.dae"), "--tile", "3x3",
                        "-r", "0.025", "-o", out)
     assert code == 0, err
     # x = 0.59 m is the junction of the first and second columns of tiles
@@ -513,9 +514,9 @@ def test_assessment_at_a_nist_junction_needs_no_max_hole(shared_data, capsys, tm
     assert json.loads(out_text)["costs"]["G"] > 0
 
 
-def test_base_poses_chain_with_the_sensor_calibration(shared_data, capsys, tmp_path):
-    scan = shared_data / "monoforce" / "marv_lidar_scan.npz"
-    calib = shared_data / "monoforce" / "marv_calibration.yaml"
+def test_base_poses_chain_with_the_sensor_calibration(data_file, capsys, tmp_path):
+    scan = data_file("monoforce/marv_lidar_scan.npz")
+    calib = data_file("monoforce/marv_calibration.yaml")
     common = ["-r", "0.1", "--transform", calib, "--key", "T_base_link__os_sensor", "--crop", "-4,4,-4,4"]
     code, _, err = run(capsys, "terrain", "import", scan, "-o", tmp_path / "base.npz", *common)
     assert code == 0, err
@@ -535,6 +536,7 @@ def test_base_poses_chain_with_the_sensor_calibration(shared_data, capsys, tmp_p
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_killing_learn_ends_its_workers_and_frees_the_folder(tmp_path, sig):
     out = tmp_path / "ds"
@@ -594,12 +596,12 @@ def test_killing_a_physics_map_ends_its_workers(tmp_path, sig):
         job.wait()
 
 
-def test_notched_nist_tiles_have_their_junction_seam_closed(shared_data):
+def test_notched_nist_tiles_have_their_junction_seam_closed(data_file):
     from tracktrav.terrain.io.importer import import_terrain
     from tracktrav.terrain.io.meshes import load_mesh
     from tracktrav.terrain.meshes import tile_junctions
 
-    path, r = shared_data / "nist" / "elevated_ramps.dae", 0.02
+    path, r = data_file("nist/elevated_ramps.dae"), 0.02
     vertices, _ = load_mesh(path)  # one half of a side stands 5 mm proud: the tile is 1.185 x 1.18 m
     xs_j, ys_j = tile_junctions(vertices, 3, 3)
     layers = import_terrain(path, r, tile=(3, 3))

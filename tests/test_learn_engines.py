@@ -51,6 +51,7 @@ def test_engine_yields_chunks_in_order(talos):
     assert [list(c["index"]) for c in out] == [[0, 1, 2, 3], [4, 5], [6, 7, 8]]
 
 
+@pytest.mark.slow
 def test_ray_engine_on_a_real_local_instance_matches_local(talos, tmp_path):
     pytest.importorskip("ray")
     generate(talos, tmp_path / "local", 24, evaluator="synthetic", workers=1, chunk_size=6)

@@ -126,11 +126,9 @@ def test_flipper_first_contact_matches_mujoco(talos, kind, params, states):
     assert contacts > 0  # the cases do exercise contacts
 
 
-def stepfield_3x3(shared_data):
+def stepfield_3x3(data_file):
     """The 3 x 3 tiling of the NIST stepfield at 2 cm, as `terrain import --tile 3x3 -r 0.02` makes it."""
-    path = shared_data / "nist" / "stepfield.dae"
-    if not path.is_file():
-        pytest.skip(f"NIST stepfield not found at {path}")
+    path = data_file("nist/stepfield.dae")
     from tracktrav.terrain.io import import_terrain
 
     return import_terrain(path, 0.02, tile=(3, 3)).terrain
@@ -145,8 +143,8 @@ def random_states(terrain, robot, n, seed, margin=0.1):
                             rng.uniform(-np.pi, np.pi, n)])
 
 
-def test_flipper_first_contact_matches_mujoco_on_the_stepfield(talos, shared_data):
-    terrain = stepfield_3x3(shared_data)
+def test_flipper_first_contact_matches_mujoco_on_the_stepfield(talos, data_file):
+    terrain = stepfield_3x3(data_file)
     options = AssessOptions()
     candidates = random_states(terrain, talos, 12, 23, margin=options.patch_margin + 0.05)  # room for the patch
     states = [s for s, status in zip(candidates, stable_states(terrain, talos, candidates, options).status)
@@ -277,8 +275,8 @@ def inside_depth(robot, state, points) -> np.ndarray:
     return depth
 
 
-def test_no_stepfield_vertex_inside_the_chassis_or_tracks(talos, shared_data):
-    terrain = stepfield_3x3(shared_data)
+def test_no_stepfield_vertex_inside_the_chassis_or_tracks(talos, data_file):
+    terrain = stepfield_3x3(data_file)
     states = random_states(terrain, talos, 20, 17)
     batch = stable_states(terrain, talos, states, AssessOptions())
     xs, ys = terrain.xy_grid()

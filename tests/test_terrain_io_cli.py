@@ -69,9 +69,9 @@ def test_show_statistics_on_a_known_plane(tmp_path, capsys):
     assert (tmp_path / "relief.png").exists()
 
 
-def test_import_mesh_tiled_to_geotiff(tmp_path, capsys, shared_data):
+def test_import_mesh_tiled_to_geotiff(tmp_path, capsys, data_file):
     out_tif = tmp_path / "stepfield3x3.tif"
-    code, out, err = run(capsys, "terrain", "import", shared_data / "nist/stepfield.dae", "-o", out_tif,
+    code, out, err = run(capsys, "terrain", "import", data_file("nist/stepfield.dae"), "-o", out_tif,
                          "-r", "0.02", "--tile", "3x3", "--png", tmp_path / "sf.png")
     assert code == 0, err
     assert "150 x 150 cells" in out and (tmp_path / "sf.png").exists()
@@ -80,10 +80,10 @@ def test_import_mesh_tiled_to_geotiff(tmp_path, capsys, shared_data):
     np.testing.assert_allclose(np.nanmax(layers.terrain.heights), 0.4, atol=1e-6)
 
 
-def test_import_lidar_scan_with_calibration(tmp_path, capsys, shared_data):
+def test_import_lidar_scan_with_calibration(tmp_path, capsys, data_file):
     out_npz = tmp_path / "marv.npz"
-    code, out, err = run(capsys, "terrain", "import", shared_data / "monoforce/marv_lidar_scan.npz", "-o", out_npz,
-                         "-r", "0.1", "--transform", shared_data / "monoforce/marv_calibration.yaml",
+    code, out, err = run(capsys, "terrain", "import", data_file("monoforce/marv_lidar_scan.npz"), "-o", out_npz,
+                         "-r", "0.1", "--transform", data_file("monoforce/marv_calibration.yaml"),
                          "--key", "T_base_link__os_sensor", "--crop=-4,4,-4,4", "--min-range", "0.7",
                          "--statistic", "min")
     assert code == 0, err
@@ -105,8 +105,8 @@ def test_import_with_poses(tmp_path, capsys, plane_cloud):
     assert abs(np.nanmean(h)) < 0.02
 
 
-def test_import_png_heightmap(tmp_path, capsys, shared_data):
-    code, out, err = run(capsys, "terrain", "import", shared_data / "gridmap/terrain.png", "-o", tmp_path / "t.npz",
+def test_import_png_heightmap(tmp_path, capsys, data_file):
+    code, out, err = run(capsys, "terrain", "import", data_file("gridmap/terrain.png"), "-o", tmp_path / "t.npz",
                          "-r", "0.02", "--height-range", "0,1")
     assert code == 0, err
     assert load_dem_layers(tmp_path / "t.npz").terrain.shape == (500, 500)

@@ -180,8 +180,8 @@ def test_transform_from_text_and_files(tmp_path):
         transform_from_text("calib_missing.yaml")
 
 
-def test_the_real_calibration_gives_the_lidar_pose(shared_data):
-    T = transform_from_file(shared_data / "monoforce/marv_calibration.yaml", "T_base_link__os_sensor")
+def test_the_real_calibration_gives_the_lidar_pose(data_file):
+    T = transform_from_file(data_file("monoforce/marv_calibration.yaml"), "T_base_link__os_sensor")
     np.testing.assert_allclose(T[:3, 3], [0.065, 0, 0.408])
     np.testing.assert_allclose(T[:3, :3], [[-1, -1, 0], [1, -1, 0], [0, 0, np.sqrt(2)]] / np.sqrt(2), atol=1e-12)
 

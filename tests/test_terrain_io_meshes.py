@@ -100,8 +100,8 @@ def test_bad_mesh_files(tmp_path):
         dem_from_mesh(v, f, 0.0)
 
 
-def test_stepfield_tile_gives_its_block_heights(shared_data):
-    d = dem_from_mesh_file(shared_data / "nist/stepfield.dae", 0.02)
+def test_stepfield_tile_gives_its_block_heights(data_file):
+    d = dem_from_mesh_file(data_file("nist/stepfield.dae"), 0.02)
     h = d.terrain.heights
     assert d.terrain.shape == (50, 50) and d.terrain.unknown_fraction == 0
     # the tile is 1.0 m of 0.1 m blocks, 0 to 0.4 m high: at every block centre a multiple of 0.1 m
@@ -114,9 +114,9 @@ def test_stepfield_tile_gives_its_block_heights(shared_data):
     assert np.isclose(blocks, 0.4, atol=1e-6).sum() == 10
 
 
-def test_three_by_three_stepfield_is_one_call(shared_data):
-    one = dem_from_mesh_file(shared_data / "nist/stepfield.dae", 0.02)
-    nine = dem_from_mesh_file(shared_data / "nist/stepfield.dae", 0.02, tile=(3, 3))
+def test_three_by_three_stepfield_is_one_call(data_file):
+    one = dem_from_mesh_file(data_file("nist/stepfield.dae"), 0.02)
+    nine = dem_from_mesh_file(data_file("nist/stepfield.dae"), 0.02, tile=(3, 3))
     assert nine.terrain.shape == (150, 150) and nine.terrain.unknown_fraction == 0
     for a in range(3):
         for b in range(3):
@@ -125,12 +125,12 @@ def test_three_by_three_stepfield_is_one_call(shared_data):
     np.testing.assert_allclose(np.mean(nine.terrain.bounds[:2]), 0.0, atol=1e-9)
 
 
-def test_nist_ramp_tile_slope(shared_data):
-    d = dem_from_mesh_file(shared_data / "nist/full_ramp.dae", 0.02)
+def test_nist_ramp_tile_slope(data_file):
+    d = dem_from_mesh_file(data_file("nist/full_ramp.dae"), 0.02)
     x, y = d.terrain.xy_grid()
     plane = fit_plane(x, y, d.terrain.heights)
     # the tile rises 0.339 m over its 1.18 m along -y: a 16-degree ramp
-    v, _ = load_mesh(shared_data / "nist/full_ramp.dae")
+    v, _ = load_mesh(data_file("nist/full_ramp.dae"))
     expected = np.arctan((v[:, 2].max() - v[:, 2].min()) / (v[:, 1].max() - v[:, 1].min()))
     assert plane.slope == pytest.approx(expected, abs=1e-6)
     assert np.degrees(plane.slope) == pytest.approx(16.0, abs=0.1)

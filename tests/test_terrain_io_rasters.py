@@ -123,15 +123,16 @@ def test_png_heightmap_with_given_range(tmp_path):
         read_heightmap(tmp_path / "rgb.png", height_range=(0, 1), resolution=0.1)
 
 
-def test_grid_map_terrain_png(shared_data):
-    t = read_heightmap(shared_data / "gridmap/terrain.png", height_range=(0.0, 1.0), resolution=0.02)
+def test_grid_map_terrain_png(data_file):
+    png = data_file("gridmap/terrain.png")
+    t = read_heightmap(png, height_range=(0.0, 1.0), resolution=0.02)
     assert t.shape == (500, 500)
-    with Image.open(shared_data / "gridmap/terrain.png") as img:  # grey stored as RGBA
+    with Image.open(png) as img:  # grey stored as RGBA
         transparent = np.asarray(img.getchannel("A"))[::-1] < 128
     np.testing.assert_array_equal(np.isnan(t.heights), transparent)
     assert t.size == pytest.approx((9.98, 9.98))
     assert 0.0 <= np.nanmin(t.heights) and np.nanmax(t.heights) <= 1.0
-    with Image.open(shared_data / "gridmap/terrain.png") as img:
+    with Image.open(png) as img:
         top_left = np.asarray(img.convert("RGB"), dtype=float)[0, 0].mean() / 255.0
     assert t.heights[-1, 0] == pytest.approx(top_left)  # image top-left = (x_min, y_max)
 

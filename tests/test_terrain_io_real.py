@@ -3,10 +3,9 @@ and the paper's SVM reconstruction on small synthetic clouds."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import real_file
 
 from tracktrav.errors import InputError
 from tracktrav.terrain.clouds import dem_from_points
@@ -18,7 +17,6 @@ from tracktrav.terrain.reconstruct import dem_from_points_svm, svm_surface
 pytest.importorskip("sklearn")
 pytest.importorskip("skimage")
 
-SHARED_DATA = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data").resolve()
 PLANE_NOISE = 0.0258  # std (m) of the noisy plane's points about their least-squares plane
 
 
@@ -30,10 +28,7 @@ def plane_rms(layers, coef):
 
 @pytest.fixture(scope="module")
 def noisy_plane():
-    path = SHARED_DATA / "gridmap/plane_noisy.pcd"
-    if not path.exists():
-        pytest.skip(f"shared data not found at {path}")
-    pts = load_points(path)
+    pts = load_points(real_file("gridmap/plane_noisy.pcd"))
     design = np.column_stack([pts[:, 0], pts[:, 1], np.ones(len(pts))])
     coef, *_ = np.linalg.lstsq(design, pts[:, 2], rcond=None)
     return pts, coef
@@ -119,10 +114,8 @@ def test_svm_surface_is_deterministic_and_validated():
 # ------------------------------------------------------------------------ the MARV lidar scan
 @pytest.fixture(scope="module")
 def marv():
-    scan = SHARED_DATA / "monoforce/marv_lidar_scan.npz"
-    if not scan.exists():
-        pytest.skip(f"shared data not found at {scan}")
-    T = transform_from_file(SHARED_DATA / "monoforce/marv_calibration.yaml", "T_base_link__os_sensor")
+    scan = real_file("monoforce/marv_lidar_scan.npz")
+    T = transform_from_file(real_file("monoforce/marv_calibration.yaml"), "T_base_link__os_sensor")
     # min statistic: the ground under the grass; min_range drops the robot's own body
     d = import_terrain(scan, 0.1, transform=T, crop=(-6, 6, -6, 6), statistic="min", min_range=0.7)
     return d, T
@@ -151,7 +144,7 @@ def test_scan_unknown_cells_are_where_there_are_no_returns(marv):
 
 def test_scan_hole_filling_leaves_the_blind_zone_unknown(marv):
     _, T = marv
-    d = import_terrain(SHARED_DATA / "monoforce/marv_lidar_scan.npz", 0.1, transform=T, crop=(-6, 6, -6, 6),
+    d = import_terrain(real_file("monoforce/marv_lidar_scan.npz"), 0.1, transform=T, crop=(-6, 6, -6, 6),
                        statistic="min", min_range=0.7, max_hole=0.3)
     x, y = d.terrain.xy_grid()
     blind = np.hypot(x, y) < 0.4
@@ -160,8 +153,5 @@ def test_scan_hole_filling_leaves_the_blind_zone_unknown(marv):
 
 
 def test_scan_no_return_beams_are_dropped():
-    scan = SHARED_DATA / "monoforce/marv_lidar_scan.npz"
-    if not scan.exists():
-        pytest.skip(f"shared data not found at {scan}")
-    raw = load_points(scan)
+    raw = load_points(real_file("monoforce/marv_lidar_scan.npz"))
     assert len(raw) == 91900  # 131072 beams, 39172 without a return

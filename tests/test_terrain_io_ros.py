@@ -7,7 +7,6 @@ formulas (`_gridmap_oracle`), not from tracktrav's reader.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ import pytest
 pytest.importorskip("rosbags")
 from rosbags.highlevel import AnyReader  # noqa: E402
 
-from _gridmap_oracle import check_dem_against_message, gridmap_cells, messages_of  # noqa: E402
+from _gridmap_oracle import check_dem_against_message, messages_of  # noqa: E402
 from tracktrav.cli import main  # noqa: E402
 from tracktrav.errors import InputError  # noqa: E402
 from tracktrav.terrain import Terrain  # noqa: E402

@@ -21,13 +21,13 @@ from tracktrav.terrain.io.ros.dems import dem_from_gridmap, read_bag_message  # 
 
 
 @pytest.fixture
-def ros1_bag(shared_data) -> Path:
-    return shared_data / "gridmap" / "grid_map.bag"
+def ros1_bag(data_file) -> Path:
+    return data_file("gridmap/grid_map.bag")
 
 
 @pytest.fixture
-def ros2_bag(shared_data) -> Path:
-    return shared_data / "gridmap" / "grid_map_bag"
+def ros2_bag(data_file) -> Path:
+    return data_file("gridmap/grid_map_bag")
 
 
 def test_ros1_bag_elevation_matches_its_message(ros1_bag):
@@ -123,23 +123,23 @@ def marv_pointcloud2(cloud, ros: int, stamp_sec: int):
 
 
 @pytest.mark.parametrize("name, ros", [("scan.bag", 1), ("scan.mcap", 2)])
-def test_real_scan_through_a_bag_equals_the_cloud_path(shared_data, tmp_path, capsys, name, ros):
+def test_real_scan_through_a_bag_equals_the_cloud_path(data_file, tmp_path, capsys, name, ros):
     from tracktrav.terrain import Terrain
     from tracktrav.terrain.io.ros.bags import OutMessage, write_bag
     from tracktrav.terrain.io.ros.types import POINTCLOUD2
 
-    folder = shared_data / "monoforce"
-    with np.load(folder / "marv_lidar_scan.npz") as data:
+    scan, calibration = data_file("monoforce/marv_lidar_scan.npz"), data_file("monoforce/marv_calibration.yaml")
+    with np.load(scan) as data:
         cloud = data["cloud"]
     # two scans on the topic: the second one (stamp 20 s) is the real one; the first is empty of returns
     empty = cloud.copy()
     empty["x"] = np.nan
     bag = write_bag(tmp_path / name, [OutMessage("/points", POINTCLOUD2, marv_pointcloud2(empty, ros, 10), 10 * 10**9),
                                       OutMessage("/points", POINTCLOUD2, marv_pointcloud2(cloud, ros, 20), 20 * 10**9)])
-    options = ["-r", "0.1", "--transform", str(folder / "marv_calibration.yaml"), "--key", "T_base_link__os_sensor",
+    options = ["-r", "0.1", "--transform", str(calibration), "--key", "T_base_link__os_sensor",
                "--crop=-8,8,-8,8,-1.5,1.5", "--min-range", "0.7", "--max-hole", "0.3"]
     direct, via_bag = tmp_path / "direct.npz", tmp_path / "bag.npz"
-    assert main(["terrain", "import", str(folder / "marv_lidar_scan.npz"), "-o", str(direct), *options]) == 0
+    assert main(["terrain", "import", str(scan), "-o", str(direct), *options]) == 0
     assert main(["terrain", "import", str(bag), "--topic", "/points", "--stamp", "19", "-o", str(via_bag),
                  *options]) == 0, capsys.readouterr().err
     a, b = Terrain.load(direct), Terrain.load(via_bag)
@@ -152,12 +152,12 @@ def test_real_scan_through_a_bag_equals_the_cloud_path(shared_data, tmp_path, ca
     assert "no point with finite x, y, z" in capsys.readouterr().err and not out.exists()
 
 
-def test_pointcloud2_pose_comes_from_the_message_stamp(shared_data, tmp_path, capsys):
+def test_pointcloud2_pose_comes_from_the_message_stamp(data_file, tmp_path, capsys):
     from tracktrav.terrain import Terrain
     from tracktrav.terrain.io.ros.bags import OutMessage, write_bag
     from tracktrav.terrain.io.ros.types import POINTCLOUD2
 
-    with np.load(shared_data / "monoforce" / "marv_lidar_scan.npz") as data:
+    with np.load(data_file("monoforce/marv_lidar_scan.npz")) as data:
         cloud = data["cloud"]
     bag = write_bag(tmp_path / "scan.mcap", [OutMessage("/points", POINTCLOUD2, marv_pointcloud2(cloud, 2, 20), 1)])
     # poses: at 10 s the sensor 1 m up, at 20 s 3 m up; the message is stamped 20 s

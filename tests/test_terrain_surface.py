@@ -228,12 +228,12 @@ def brute_footprint(h, origin, res, x, y, reach):
     pad = int(rc / res) + 3
     j = np.arange(-pad, cols + pad)
     i = np.arange(-pad, rows + pad)
-    J, I = np.meshgrid(j, i)
-    near = np.hypot(origin[0] + J * res - x, origin[1] + I * res - y) <= rc
-    on_grid = (J >= 0) & (J < cols) & (I >= 0) & (I < rows)
+    jj, ii = np.meshgrid(j, i)
+    near = np.hypot(origin[0] + jj * res - x, origin[1] + ii * res - y) <= rc
+    on_grid = (jj >= 0) & (jj < cols) & (ii >= 0) & (ii < rows)
     if (near & ~on_grid).any():
         return FOOTPRINT_OFF_MAP
-    hh = np.full(J.shape, 0.0)
+    hh = np.full(jj.shape, 0.0)
     hh[pad:pad + rows, pad:pad + cols] = h
     if np.isnan(hh[near]).any():
         return FOOTPRINT_UNKNOWN

@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 from ..terrain.surface import surface_height_gradient
 

@@ -24,7 +24,7 @@ import math
 import numba
 import numpy as np
 
-from ..terrain.surface import surface_height, surface_height_gradient
+from ..terrain.surface import surface_height_gradient
 from ..transforms import _rpy_from_plane, rotation_rpy_kernel
 from ._qp import solve_qp
 

@@ -65,7 +65,7 @@ def _rigid_track_mass(robot: RobotModel):
               for t in robot.tracks if t.bogie is None]
     total = sum(m for _, m, _ in parts)
     centre = sum(m * p for p, m, _ in parts) / total
-    diag = sum(I + m * (np.sum((p - centre) ** 2) - (p - centre) ** 2) for p, m, I in parts)
+    diag = sum(own + m * (np.sum((p - centre) ** 2) - (p - centre) ** 2) for p, m, own in parts)
     return centre, total, tuple(diag)
 
 
