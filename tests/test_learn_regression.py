@@ -54,7 +54,8 @@ def test_fit_recovers_an_exact_polynomial_and_its_trend(talos):
     n = 500
     cols = feature_columns(rng, n)
     x = model_inputs(*(cols[k] for k in FEATURES), (0.4, 0.2))
-    target = 0.3 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 8] + 0.2 * x[:, 4] + 0.1 * x[:, 5] + x[:, 10] * x[:, 16]
+    # >= 0.1 everywhere: G cannot be negative, and the model clips it to G >= 0
+    target = 0.5 + x[:, 0] ** 2 - 0.5 * x[:, 1] * x[:, 8] + 0.2 * x[:, 4] + 0.1 * x[:, 5] + x[:, 10] * x[:, 16]
     cplx = complexity(cols["slope"], cols["roughness"], (0.4, 0.2))
     cols.update(G=target, O=0.1 + 0.5 * cplx - 0.1 * cplx**3, A=target.copy())
     cols["A"][:5] = np.nan  # missing values of one target are left out of its fit only
@@ -197,8 +198,12 @@ def test_model_of_another_robot_or_version_is_refused(trained, tmp_path):
     data = json.loads((out / "model.json").read_text())
     data["version"] = 99
     (tmp_path / "v.json").write_text(json.dumps(data))
-    with pytest.raises(InputError, match="is a mobility model of version 99; this tracktrav reads version 1"):
+    with pytest.raises(InputError, match=r"of format version 99, newer than this tracktrav reads \(2\): upgrade"):
         load_model(tmp_path / "v.json")
+    data["version"] = 1  # the format before calibrated bands
+    (tmp_path / "v1.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="is a mobility model of version 1; this tracktrav reads version 2"):
+        load_model(tmp_path / "v1.json")
     (tmp_path / "other.json").write_text(json.dumps({"format_name": "something"}))
     with pytest.raises(InputError, match="is not a tracktrav mobility model"):
         load_model(tmp_path / "other.json")
@@ -206,7 +211,7 @@ def test_model_of_another_robot_or_version_is_refused(trained, tmp_path):
     with pytest.raises(InputError, match="is not JSON"):
         load_model(tmp_path / "bad.json")
     del data["coef"]
-    data["version"] = 1
+    data["version"] = 2
     (tmp_path / "damaged.json").write_text(json.dumps(data))
     with pytest.raises(InputError, match="is a damaged mobility model"):
         load_model(tmp_path / "damaged.json")

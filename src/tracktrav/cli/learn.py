@@ -45,6 +45,9 @@ def register(app: typer.Typer) -> None:
         figure: bool = typer.Option(True, "--figure/--no-figure", help="write fig9.png (needs the viz extra)"),
         repair: bool = typer.Option(False, "--repair", help="move unreadable chunks into damaged/ and recompute "
                                     "their rows"),
+        ceiling_groups: int = typer.Option(128, "--ceiling-groups", help="groups of patches sharing nominal "
+                                           "slope, roughness and heading for the noise ceiling (0: skip it)"),
+        ceiling_replicates: int = typer.Option(8, "--ceiling-replicates", help="patches per noise-ceiling group"),
     ):
         """Learn the robot's mobility: assess it on random patches, regress G, O, A and flipper angles."""
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -67,15 +70,22 @@ def register(app: typer.Typer) -> None:
 
             result = learn(model, output, samples, method=method, engine=engine, address=address, workers=workers,
                            seed=seed, sampler=sampler, ranges=ranges, resolution=resolution, format=data_format,
-                           chunk_size=chunk, figure=figure, repair=repair, progress=progress)
+                           chunk_size=chunk, figure=figure, repair=repair, progress=progress,
+                           ceiling_groups=ceiling_groups, ceiling_replicates=ceiling_replicates)
         s = result.stats
         rate = (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s; after the first chunk's warm-up of "
                 f"{s.first_chunk_seconds:.1f} s: {s.steady_samples_per_s:.1f} samples/s") if s.written else ""
         console.print(f"samples: {samples} ({s.existing} already there, {s.written} evaluated now{rate})")
         console.print(f"valid {result.summary['valid']}, converged {result.summary['converged']}, tipped over or "
                       f"slid off the patch {result.summary['tipped']} (left out of the cost fits)")
-        console.print("held-out accuracy (R2, MAE; band = share inside the 10-90 % band):")
+        ceiling = result.summary["noise_ceiling"]
+        note = (f"; ceiling = 1 - E[Var | slope, roughness, heading] / Var from {ceiling['groups']} groups of "
+                f"{ceiling['replicates']} patches, {ceiling['seconds']:.1f} s") if ceiling else ""
+        console.print(f"held-out accuracy (R2 beside the noise ceiling, MAE{note}):", highlight=False)
         for line in report.accuracy_lines(result.model.metrics):
+            console.print("  " + line, highlight=False)
+        console.print("held-out share inside the calibrated 10-90 % band (target 0.80 +/- 0.05):", highlight=False)
+        for line in report.coverage_lines(result.model.metrics):
             console.print("  " + line, highlight=False)
         console.print(f"mean time per stage (ms) on {report.machine_line()}:")
         for line in report.timing_lines(result.summary["timings_ms"]):

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..terrain.dem import Terrain
-from .regression import FEATURES, SPREAD_Z, TIPPED, MobilityModel, plane_features
+from .regression import FEATURES, MobilityModel, plane_features
 from .window import EnvelopeFeatures, WindowFeatures, WindowMeasurer
 
 
@@ -35,6 +35,8 @@ class Prediction:
     envelope : EnvelopeFeatures (N,) of the upper envelope under the tracks.
     in_range : ndarray (N,), bool: the features lie inside the model's training ranges.
     valid : ndarray (N,), bool: the window could be measured (NaN predictions elsewhere).
+    low, high : ndarray (N, T): the calibrated 10-90 % band (`MobilityModel.band_at`), within what
+        each target can take.
     """
 
     targets: tuple[str, ...]
@@ -45,6 +47,8 @@ class Prediction:
     envelope: EnvelopeFeatures
     in_range: np.ndarray
     valid: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
 
     def __getitem__(self, target: str) -> np.ndarray:
         """Mean prediction of one target, shape (N,)."""
@@ -56,12 +60,9 @@ class Prediction:
         return self.targets.index(target)
 
     def band(self, target: str) -> tuple[np.ndarray, np.ndarray]:
-        """(low, high) of the 10-90 % band of ``target``, shape (N,) each."""
+        """(low, high) of the calibrated 10-90 % band of ``target``, shape (N,) each."""
         k = self._column(target)
-        low, high = self.mean[:, k] - SPREAD_Z * self.spread[:, k], self.mean[:, k] + SPREAD_Z * self.spread[:, k]
-        if target == TIPPED:  # a rate
-            low, high = np.clip(low, 0.0, 1.0), np.clip(high, 0.0, 1.0)
-        return low, high
+        return self.low[:, k], self.high[:, k]
 
     def to_dicts(self) -> list[dict]:
         """One JSON-ready dict per state: ``valid``, ``in_range``, ``features`` (reach window),
@@ -166,4 +167,5 @@ def predict(model: MobilityModel, terrain: Terrain, x, y, yaw, *, measurer: Wind
         roughness_inner=inner.roughness, heading_inner=inner.heading, env_pitch=env.pitch, env_roll=env.roll,
         env_twist=env.twist, env_bulge=env.bulge)
     valid = feats.valid & inner.valid & env.valid
-    return Prediction(tuple(model.targets), mean, spread, feats, inner, env, in_range & valid, valid)
+    low, high = model.band_at(mean, spread)
+    return Prediction(tuple(model.targets), mean, spread, feats, inner, env, in_range & valid, valid, low, high)

@@ -15,8 +15,14 @@ robot stayed upright on its patch; plus ``tipped``, the rate of the others, when
   values, and its bulge): seventeen inputs. It is fitted by ridge least squares; its total degree
   (1 or 2) is chosen per target on a validation split of the training rows. The spread is a
   second, quadratic polynomial fitted to the absolute residuals:
-  sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals); the band is mean +/- 1.2816
-  sigma (10 % and 90 % quantiles under that assumption; its held-out coverage is reported).
+  sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals).
+* the 10-90 % band is calibrated, not assumed Gaussian (split conformal on scaled residuals): the
+  mean and sigma are fitted on one part of the training rows, and on the other part (the
+  calibration rows, never fitted) the 10 % and 90 % quantiles q_lo, q_hi of z = (y - mean) / sigma
+  are taken (with the finite-sample correction); the band is [mean + q_lo sigma, mean + q_hi sigma],
+  clipped to what the target can take (`target_limits`). It may be asymmetric (O and A are skewed
+  near zero). Its coverage on the held-out rows, overall and per third of the slope and roughness
+  ranges, is reported in ``metrics``.
 
 The correlation length of the training patches is not an input (it cannot be measured cheaply on
 an arbitrary DEM): the model averages over it, and it contributes to the spread.
@@ -39,7 +45,12 @@ from .patches import FeatureRanges
 from .window import inner_half_size
 
 MODEL_FORMAT = "tracktrav-mobility-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2  # 2: calibrated band quantiles, target limits, sigma floor
+BAND_LEVELS = (0.1, 0.9)  # the band's lower and upper quantile levels
+CALIBRATION_FRACTION = 0.25  # share of the training rows kept to calibrate the band
+SIGMA_FLOOR = 1e-3  # smallest sigma, relative to the mean sigma of the fitted rows (z stays finite)
+#: What each base target can take: G >= 0 (m), 0 <= O <= 1, A >= 0; flippers: their joint limits.
+BASE_LIMITS = {"G": (0.0, math.inf), "O": (0.0, 1.0), "A": (0.0, math.inf)}
 BASE_TARGETS = ("G", "O", "A")
 INPUTS = ("gx", "gy", "abs_gx", "abs_gy", "roughness_n",
           "gx_inner", "gy_inner", "abs_gx_inner", "abs_gy_inner", "roughness_inner_n",
@@ -139,6 +150,49 @@ def _ridge(X: np.ndarray, y: np.ndarray, lam: float = 1e-8) -> np.ndarray:
     return np.linalg.solve(gram, X.T @ y)
 
 
+def target_limits(targets, flipper_limits: dict | None = None) -> dict:
+    """What each target can take: {target: (low, high)}; `BASE_LIMITS` for G, O, A, [0, 1] for
+    `TIPPED`, ``flipper_limits[name]`` (radians) for ``flipper_<name>``, unbounded otherwise."""
+    flipper_limits = flipper_limits or {}
+    out = {}
+    for name in targets:
+        if name in BASE_LIMITS:
+            out[name] = BASE_LIMITS[name]
+        elif name == TIPPED:
+            out[name] = (0.0, 1.0)
+        elif name.startswith("flipper_") and name[len("flipper_"):] in flipper_limits:
+            lo, hi = flipper_limits[name[len("flipper_"):]]
+            out[name] = (float(lo), float(hi))
+        else:
+            out[name] = (-math.inf, math.inf)
+    return out
+
+
+def conformal_quantiles(z, levels=BAND_LEVELS) -> tuple[float, float]:
+    """Split-conformal lower and upper quantiles of the calibration scores ``z`` (n,).
+
+    With n exchangeable scores, the lower bound is the floor((n + 1) lo)-th smallest and the upper
+    the ceil((n + 1) hi)-th smallest, so a new score falls below the lower with probability <= lo
+    and above the upper with probability <= 1 - hi (each tail at most its share, whatever the
+    distribution); both are clamped to the sample when n is too small for that guarantee.
+    """
+    z = np.sort(np.asarray(z, float)[np.isfinite(z)])
+    n = len(z)
+    if n == 0:
+        return 0.0, 0.0
+    k_lo = int(math.floor((n + 1) * levels[0]))
+    k_hi = int(math.ceil((n + 1) * levels[1]))
+    return float(z[min(max(k_lo - 1, 0), n - 1)]), float(z[min(max(k_hi - 1, 0), n - 1)])
+
+
+def coverage_by_thirds(inside, values, lo: float, hi: float) -> list[float | None]:
+    """Share of ``inside`` (bool, n) in each third of [lo, hi] by ``values`` (n,); values outside the
+    range count in the end thirds; None for an empty third."""
+    edges = np.linspace(lo, hi, 4)
+    which = np.clip(np.searchsorted(edges[1:-1], values, side="right"), 0, 2)
+    return [float(inside[which == k].mean()) if (which == k).any() else None for k in range(3)]
+
+
 def r2_score(y, pred) -> float:
     y, pred = np.asarray(y, float), np.asarray(pred, float)
     ss = float(((y - y.mean()) ** 2).sum())
@@ -161,6 +215,8 @@ class MobilityModel:
     targets : names. powers : (P, 6) monomial exponents (degree <= 4).
     coef : target -> (P_t,) coefficients of the mean; spread_coef : target -> (P_2,) of E|residual|.
     trend : target -> {"coef": cubic polyfit in c (highest power first), "spread_coef": quadratic}.
+    band : target -> {"q_low", "q_high": calibrated quantiles of (y - mean) / sigma, "sigma_floor"}.
+    limits : target -> (low, high) it can take (``inf`` for none); means and bands are clipped to it.
     metrics : held-out accuracy. info : free metadata (sample counts, seed, ...).
     """
 
@@ -178,6 +234,8 @@ class MobilityModel:
     coef: dict
     spread_coef: dict
     trend: dict
+    band: dict = field(default_factory=dict)
+    limits: dict = field(default_factory=dict)
     metrics: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
 
@@ -193,20 +251,30 @@ class MobilityModel:
                 mean[:len(self.coef[name]), t] = self.coef[name]
                 spread[:len(self.spread_coef[name]), t] = self.spread_coef[name]
             used = max(max(len(c) for c in self.coef.values()), max(len(c) for c in self.spread_coef.values()))
-            cached = (mean[:used], spread[:used], used)
+            band = [self.band.get(name, {}) for name in self.targets]
+            floor = np.array([b.get("sigma_floor", 0.0) for b in band])
+            quantiles = np.array([[b.get("q_low", -SPREAD_Z), b.get("q_high", SPREAD_Z)] for b in band]).T
+            limits = np.array([self.limits.get(name, (-math.inf, math.inf)) for name in self.targets],
+                              float).reshape(-1, 2).T
+            cached = (mean[:used], spread[:used], used, floor, quantiles, limits)
             object.__setattr__(self, "_matrices", cached)
         return cached
 
     def evaluate(self, *features):
         """Mean and spread (std), each (N, T), at the `FEATURES` (ten arrays, in that order)."""
-        mean_c, spread_c, used = self.coefficient_matrices()
+        mean_c, spread_c, used, floor, _, limits = self.coefficient_matrices()
         X = design(model_inputs(*features, self.scales), self.powers[:used])
-        mean = X @ mean_c
-        sigma = MAD_TO_STD * np.maximum(X @ spread_c, 0.0)
-        if TIPPED in self.targets:
-            k = self.targets.index(TIPPED)
-            mean[:, k] = np.clip(mean[:, k], 0.0, 1.0)
+        mean = np.clip(X @ mean_c, limits[0], limits[1])
+        sigma = np.maximum(MAD_TO_STD * (X @ spread_c), floor)
         return mean, sigma
+
+    def band_at(self, mean, sigma) -> tuple[np.ndarray, np.ndarray]:
+        """The calibrated 10-90 % band (low, high), each (N, T), from `evaluate`'s (mean, sigma),
+        clipped to each target's `limits`."""
+        _, _, _, _, quantiles, limits = self.coefficient_matrices()
+        low = np.clip(mean + quantiles[0] * sigma, limits[0], limits[1])
+        high = np.clip(mean + quantiles[1] * sigma, limits[0], limits[1])
+        return low, high
 
     def trend_at(self, target: str, c) -> tuple[np.ndarray, np.ndarray]:
         """The Fig. 9 trend of ``target`` at complexity ``c``: (mean, spread std)."""
@@ -231,6 +299,8 @@ class MobilityModel:
                 "trend": {k: {"coef": np.asarray(v["coef"], float).tolist(),
                               "spread_coef": np.asarray(v["spread_coef"], float).tolist()}
                           for k, v in self.trend.items()},
+                "band": {k: {q: float(x) for q, x in v.items()} for k, v in self.band.items()},
+                "limits": {k: [None if math.isinf(x) else float(x) for x in v] for k, v in self.limits.items()},
                 "metrics": self.metrics, "info": self.info}
 
     def save(self, path) -> None:
@@ -243,8 +313,12 @@ class MobilityModel:
     def from_dict(cls, data, where: str = "model") -> "MobilityModel":
         if not isinstance(data, dict) or data.get("format_name") != MODEL_FORMAT:
             raise InputError(f"{where} is not a tracktrav mobility model (format_name {MODEL_FORMAT!r} expected)")
-        if data.get("version") != MODEL_VERSION:
-            raise InputError(f"{where} is a mobility model of version {data.get('version')!r}; this tracktrav "
+        version = data.get("version")
+        if isinstance(version, int) and not isinstance(version, bool) and version > MODEL_VERSION:
+            raise InputError(f"{where} is a mobility model of format version {version}, newer than this tracktrav "
+                             f"reads ({MODEL_VERSION}): upgrade tracktrav, or retrain it with `tracktrav learn`")
+        if version != MODEL_VERSION:
+            raise InputError(f"{where} is a mobility model of version {version!r}; this tracktrav "
                              f"reads version {MODEL_VERSION}: retrain it with `tracktrav learn`")
         try:
             powers = np.array(data["powers"], dtype=np.int64).reshape(-1, len(INPUTS))
@@ -262,6 +336,10 @@ class MobilityModel:
                        spread_coef={k: np.array(v, float) for k, v in data["spread_coef"].items()},
                        trend={k: {"coef": np.array(v["coef"], float), "spread_coef": np.array(v["spread_coef"], float)}
                               for k, v in data["trend"].items()},
+                       band={k: {q: float(v[q]) for q in ("q_low", "q_high", "sigma_floor")}
+                             for k, v in data["band"].items()},
+                       limits={k: tuple(_bound(x, sign) for x, sign in zip(v, (-1, 1)))
+                               for k, v in data["limits"].items()},
                        metrics=data.get("metrics", {}), info=data.get("info", {}))
         except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
             raise InputError(f"{where} is a damaged mobility model (missing or bad {quote(str(exc))})") from None
@@ -298,6 +376,13 @@ class MobilityModel:
                 bad(f"target {name} has no 'trend'")
             if len(trend["coef"]) != TREND_DEGREE + 1 or len(trend["spread_coef"]) != SPREAD_DEGREE + 1:
                 bad(f"the trend of {name} must hold {TREND_DEGREE + 1} and {SPREAD_DEGREE + 1} coefficients")
+            b, lim = self.band.get(name), self.limits.get(name)
+            if b is None or lim is None:
+                bad(f"target {name} has no 'band' or no 'limits'")
+            if not (all(math.isfinite(b[q]) for q in b) and b["q_low"] <= b["q_high"] and b["sigma_floor"] >= 0):
+                bad(f"the band of {name} must hold finite q_low <= q_high and sigma_floor >= 0")
+            if len(lim) != 2 or not lim[0] <= lim[1]:
+                bad(f"the limits of {name} must be a pair low <= high")
         extra = sorted(set(self.coef) - set(self.targets))
         if extra:
             bad(f"coefficients for target(s) not listed in 'targets': {quote(extra)}")
@@ -313,6 +398,11 @@ class MobilityModel:
         if robot.name != self.robot_name or h != self.robot_hash:
             raise InputError(f"this mobility model was trained for robot {self.robot_name} (model {self.robot_hash}), "
                              f"not {robot.name} (model {h}): train one for it with `tracktrav learn`")
+
+
+def _bound(x, sign: int) -> float:
+    """A stored limit: a number, or null for none (-inf below, +inf above)."""
+    return sign * math.inf if x is None else float(x)
 
 
 def load_model(path, robot=None) -> MobilityModel:
@@ -364,7 +454,7 @@ def split_indices(n: int, test_fraction: float, seed: int) -> tuple[np.ndarray, 
 
 def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, ranges: FeatureRanges,
               window_half_size: float, envelope: tuple[float, float, float], test_fraction: float = 0.2,
-              seed: int = 0) -> MobilityModel:
+              seed: int = 0, flipper_limits: dict | None = None) -> MobilityModel:
     """Fit trend and mobility models of every target and measure them on a held-out split.
 
     Parameters
@@ -373,11 +463,14 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
         rows with ``valid`` False are left out.
     window_half_size : m, the reach window; envelope : (a, w, box_half) m (`window.envelope_geometry`).
     test_fraction : share of the valid rows held out (never seen by any fit, degree choice included).
+        Of the other rows, `CALIBRATION_FRACTION` calibrate the band and the rest fit mean and spread.
+    flipper_limits : {flipper name: (low, high) radians}, the joint limits its angle is clipped to.
 
     Returns
     -------
-    MobilityModel with ``metrics[target]`` = {"r2", "mae", "band_coverage", "trend_r2", "trend_mae",
-    "degree", "n_train", "n_test"}.
+    MobilityModel with ``metrics[target]`` = {"r2", "mae", "band_coverage", "band_coverage_by_slope",
+    "band_coverage_by_roughness" (per third of the sampled range), "band_width" (mean high - low),
+    "trend_r2", "trend_mae", "degree", "n_train" (fit + calibration), "n_calibration", "n_test"}.
     """
     missing = [k for k in FEATURES + ("valid",) if k not in columns]
     if missing:
@@ -394,7 +487,8 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
     slope, rough = feats[0], feats[1]
     scales = (max(ranges.slope[1], 1e-6), max(ranges.roughness[1], 1e-6))
     train, test = split_indices(len(rows), test_fraction, seed)
-    inner_fit, inner_val = (train[k] for k in split_indices(len(train), 0.2, seed + 1))
+    fit, calibration = (train[k] for k in split_indices(len(train), CALIBRATION_FRACTION, seed + 2))
+    inner_fit, inner_val = (fit[k] for k in split_indices(len(fit), 0.2, seed + 1))
     powers = monomial_powers(len(INPUTS), max(DEGREES))
     X = design(model_inputs(*feats, scales), powers)
     c = complexity(slope, rough, scales)
@@ -404,11 +498,12 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
     if tipped.any():
         values[TIPPED] = tipped.astype(float)
     targets = [t for t, v in values.items() if np.isfinite(v).sum() >= 20]
-    coef, spread_coef, trend, metrics = {}, {}, {}, {}
+    limits = target_limits(targets, flipper_limits)
+    coef, spread_coef, trend, band, metrics = {}, {}, {}, {}, {}
     for name in targets:
         y = values[name]
         ok = np.isfinite(y)
-        tr, te, fi, va = (idx[ok[idx]] for idx in (train, test, inner_fit, inner_val))
+        tr, te, fi, va, fit_rows, cal = (idx[ok[idx]] for idx in (train, test, inner_fit, inner_val, fit, calibration))
         best = None
         for degree in DEGREES:
             p = n_terms(len(INPUTS), degree)
@@ -420,21 +515,36 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
                 best = (mse, degree)
         degree = best[1] if best else 0
         p = n_terms(len(INPUTS), degree)
-        beta = _ridge(X[tr, :p], y[tr])
-        residual = np.abs(y[tr] - X[tr, :p] @ beta)
-        gamma = _ridge(X[tr, :n_spread], residual)
+        lo, hi = limits[name]
+        beta = _ridge(X[fit_rows, :p], y[fit_rows])
+        residual = np.abs(y[fit_rows] - np.clip(X[fit_rows, :p] @ beta, lo, hi))
+        gamma = _ridge(X[fit_rows, :n_spread], residual)
+        floor = SIGMA_FLOOR * MAD_TO_STD * max(float(residual.mean()), 1e-300)
+
+        def mean_sigma(idx):
+            return (np.clip(X[idx, :p] @ beta, lo, hi),
+                    np.maximum(MAD_TO_STD * (X[idx, :n_spread] @ gamma), floor))
+
+        m_cal, s_cal = mean_sigma(cal)
+        q_low, q_high = conformal_quantiles((y[cal] - m_cal) / s_cal)
+        band[name] = {"q_low": q_low, "q_high": q_high, "sigma_floor": floor}
         trend_coef = np.polyfit(c[tr], y[tr], TREND_DEGREE)
         trend_spread = np.polyfit(c[tr], np.abs(y[tr] - np.polyval(trend_coef, c[tr])), SPREAD_DEGREE)
         coef[name], spread_coef[name] = beta, gamma
         trend[name] = {"coef": trend_coef, "spread_coef": trend_spread}
-        pred = X[te, :p] @ beta
-        sigma = MAD_TO_STD * np.maximum(X[te, :n_spread] @ gamma, 0.0)
-        inside = np.abs(y[te] - pred) <= SPREAD_Z * sigma
+        pred, sigma = mean_sigma(te)
+        low = np.clip(pred + q_low * sigma, lo, hi)
+        high = np.clip(pred + q_high * sigma, lo, hi)
+        inside = (y[te] >= low) & (y[te] <= high)
         trend_pred = np.polyval(trend_coef, c[te])
         metrics[name] = {"r2": r2_score(y[te], pred), "mae": float(np.mean(np.abs(y[te] - pred))),
-                         "band_coverage": float(inside.mean()), "trend_r2": r2_score(y[te], trend_pred),
+                         "band_coverage": float(inside.mean()),
+                         "band_coverage_by_slope": coverage_by_thirds(inside, slope[te], *ranges.slope),
+                         "band_coverage_by_roughness": coverage_by_thirds(inside, rough[te], *ranges.roughness),
+                         "band_width": float(np.mean(high - low)),
+                         "trend_r2": r2_score(y[te], trend_pred),
                          "trend_mae": float(np.mean(np.abs(y[te] - trend_pred))), "degree": int(degree),
-                         "n_train": int(len(tr)), "n_test": int(len(te))}
+                         "n_train": int(len(tr)), "n_calibration": int(len(cal)), "n_test": int(len(te))}
     # The box the model may be trusted in: the sampled ranges, widened to the realised features.
     trained = {"slope": (min(ranges.slope[0], float(slope[train].min())),
                          max(ranges.slope[1], float(slope[train].max()))),
@@ -445,7 +555,7 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
                          inner_half_size=inner_half_size(window_half_size),
                          envelope=tuple(float(v) for v in envelope), scales=scales,
                          targets=targets, powers=powers, coef=coef, spread_coef=spread_coef, trend=trend,
-                         metrics=metrics, info={"n_valid": n_valid, "n_tipped": int(tipped.sum()),
+                         band=band, limits=limits, metrics=metrics, info={"n_valid": n_valid, "n_tipped": int(tipped.sum()),
                                                 "n_train": int(len(train)),
                                                 "n_test": int(len(test)), "split_seed": int(seed),
                                                 "test_fraction": float(test_fraction)})

@@ -56,12 +56,27 @@ def timing_lines(table: dict) -> list[str]:
 
 
 def accuracy_lines(metrics: dict) -> list[str]:
-    """Held-out accuracy per target: model R2/MAE, band coverage, trend R2/MAE."""
-    lines = [f"{'target':<22}{'R2':>8}{'MAE':>10}{'band':>7}{'trend R2':>10}{'trend MAE':>11}{'deg':>5}"]
+    """Held-out accuracy per target: model R2 beside the noise ceiling, MAE, trend R2, degree."""
+    lines = [f"{'target':<22}{'R2':>8}{'ceiling':>9}{'MAE':>10}{'trend R2':>10}{'trend MAE':>11}{'deg':>5}"]
     for name, m in metrics.items():
-        lines.append(f"{name:<22}{m['r2']:>8.3f}{m['mae']:>10.4g}{m['band_coverage']:>7.2f}"
+        lines.append(f"{name:<22}{m['r2']:>8.3f}{_fmt_ratio(m.get('ceiling')):>9}{m['mae']:>10.4g}"
                      f"{m['trend_r2']:>10.3f}{m['trend_mae']:>11.4g}{m['degree']:>5d}")
     return lines
+
+
+def coverage_lines(metrics: dict) -> list[str]:
+    """Held-out share of samples inside the 10-90 % band per target (target 0.80 +/- 0.05): overall
+    and per third of the slope and of the roughness range."""
+    lines = [f"{'target':<22}{'all':>6}{'slope thirds':>20}{'roughness thirds':>20}{'width':>10}"]
+    for name, m in metrics.items():
+        by_s = " ".join(_fmt_ratio(v) for v in m["band_coverage_by_slope"])
+        by_r = " ".join(_fmt_ratio(v) for v in m["band_coverage_by_roughness"])
+        lines.append(f"{name:<22}{m['band_coverage']:>6.2f}{by_s:>20}{by_r:>20}{m['band_width']:>10.4g}")
+    return lines
+
+
+def _fmt_ratio(v) -> str:
+    return "-" if v is None or v != v else f"{v:.2f}"
 
 
 def markdown_timing_table(table: dict, machine_text: str) -> str:

@@ -18,6 +18,7 @@ from ..errors import InputError, require
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from . import report
+from .ceiling import DEFAULT_GROUPS, DEFAULT_REPLICATES, ceiling_specs, measure_noise_ceiling
 from .dataset import DatasetFolder, Manifest, dataset_lock, open_dataset, robot_hash, write_json
 from .engines import check_engine, make_engine
 from .patches import SAMPLERS, FeatureRanges, check_ranges, sample_specs
@@ -167,8 +168,13 @@ class LearnResult:
 
 
 def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure: bool = True,
-          test_fraction: float = 0.2, **kwargs) -> LearnResult:
+          test_fraction: float = 0.2, ceiling_groups: int = DEFAULT_GROUPS,
+          ceiling_replicates: int = DEFAULT_REPLICATES, **kwargs) -> LearnResult:
     """`generate`, then fit the models on the first ``samples`` rows and write the reports.
+
+    With ``ceiling_groups`` > 0 the noise ceiling of every target (`ceiling.measure_noise_ceiling`,
+    ``ceiling_groups`` x ``ceiling_replicates`` extra patches, evaluated in this process, not
+    stored in the dataset) is written beside the held-out R^2 (``metrics[target]["ceiling"]``).
 
     Writes into ``out_dir``: ``model.json`` (`MobilityModel`), ``summary.json`` (held-out
     accuracy, Table 1-style timings beside the paper's, the machine, the run's counts),
@@ -177,12 +183,24 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     """
     if figure:
         require("matplotlib", "viz")  # fail before the long run, not after it
+    if ceiling_groups:  # bad counts fail before the long run
+        ceiling_specs(kwargs.get("ranges") or FeatureRanges(), ceiling_groups, ceiling_replicates)
     folder, stats = generate(robot, out_dir, samples, **kwargs)
     columns = folder.read(limit=check_samples(samples))
     m = folder.manifest
     model = fit_model(columns, robot_name=robot.name, robot_hash=m.robot_hash, method=m.method, ranges=m.ranges,
                       window_half_size=robot.reach, envelope=envelope_geometry(robot), test_fraction=test_fraction,
-                      seed=m.seed)
+                      seed=m.seed, flipper_limits={f.name: f.limits for f in robot.flippers})
+    ceiling = None
+    if ceiling_groups:
+        task = SampleTask(robot=robot, method=m.method, options=kwargs.get("options") or AssessOptions(),
+                          resolution=m.resolution, evaluator=m.evaluator)
+        start = time.perf_counter()
+        per_target = measure_noise_ceiling(task, m.ranges, ceiling_groups, ceiling_replicates, seed=m.seed)
+        ceiling = {"groups": int(ceiling_groups), "replicates": int(ceiling_replicates),
+                   "seconds": time.perf_counter() - start, "targets": per_target}
+        for name, metric in model.metrics.items():
+            metric["ceiling"] = per_target.get(name, {}).get("ceiling")
     model.info.update(seed=m.seed, sampler=m.sampler, samples=int(samples), evaluator=m.evaluator)
     timings = report.timing_table(columns)
     summary = {"robot": {"name": robot.name, "hash": m.robot_hash}, "method": m.method, "seed": m.seed,
@@ -194,7 +212,7 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
                             "samples_per_s": stats.samples_per_s,
                             "steady_samples_per_s": stats.steady_samples_per_s,
                             "first_chunk_seconds": stats.first_chunk_seconds},
-               "accuracy": model.metrics, "timings_ms": timings, "machine": report.machine()}
+               "accuracy": model.metrics, "noise_ceiling": ceiling, "timings_ms": timings, "machine": report.machine()}
     out = Path(out_dir)
     paths = {"model": out / "model.json", "summary": out / "summary.json", "timings": out / "timings.md"}
     model.save(paths["model"])
