@@ -65,8 +65,9 @@ def noise_ceiling(values) -> dict:
 
     Returns
     -------
-    dict: ``ceiling`` (NaN when fewer than two groups or no variance), ``within_var``,
-    ``total_var``, ``groups`` (used), ``samples`` (used).
+    dict: ``ceiling`` (NaN when fewer than two groups or no variance), ``ceiling_se`` (its
+    jackknife standard error over the groups), ``within_var``, ``total_var``, ``groups`` (used),
+    ``samples`` (used).
     """
     values = np.asarray(values, float)
     if values.ndim != 2:
@@ -75,17 +76,30 @@ def noise_ceiling(values) -> dict:
     n = finite.sum(axis=1)
     keep = n >= 2
     v, f, n = values[keep], finite[keep], n[keep].astype(float)
-    out = {"ceiling": math.nan, "within_var": math.nan, "total_var": math.nan, "groups": int(keep.sum()),
+    out = {"ceiling": math.nan, "ceiling_se": math.nan, "within_var": math.nan, "total_var": math.nan, "groups": int(keep.sum()),
            "samples": int(n.sum())}
     if len(n) < 2:
         return out
     means = np.where(f, v, 0.0).sum(axis=1) / n
     squares = np.where(f, (v - means[:, None]) ** 2, 0.0).sum(axis=1)
+    within, total, ceiling = _anova(means, squares, n, np.ones(len(n), bool))
+    if len(n) >= 3:  # jackknife: leave one group out at a time
+        leave = ~np.eye(len(n), dtype=bool)
+        jack = np.array([_anova(means, squares, n, keep_g)[2] for keep_g in leave])
+        jack = jack[np.isfinite(jack)]
+        if len(jack) == len(n):
+            out["ceiling_se"] = float(math.sqrt((len(n) - 1) * np.mean((jack - jack.mean()) ** 2)))
+    out.update(within_var=within, total_var=total, ceiling=ceiling)
+    return out
+
+
+def _anova(means, squares, n, keep) -> tuple[float, float, float]:
+    """(within variance, total variance, ceiling) of the groups ``keep``."""
+    means, squares, n = means[keep], squares[keep], n[keep]
     within = float(squares.sum() / (n - 1).sum())
     between = max(float(np.var(means, ddof=1) - within * np.mean(1.0 / n)), 0.0)
     total = between + within
-    out.update(within_var=within, total_var=total, ceiling=between / total if total > 0 else math.nan)
-    return out
+    return within, total, between / total if total > 0 else math.nan
 
 
 def measure_noise_ceiling(task, ranges: FeatureRanges, groups: int = DEFAULT_GROUPS,

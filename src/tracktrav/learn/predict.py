@@ -167,5 +167,5 @@ def predict(model: MobilityModel, terrain: Terrain, x, y, yaw, *, measurer: Wind
         roughness_inner=inner.roughness, heading_inner=inner.heading, env_pitch=env.pitch, env_roll=env.roll,
         env_twist=env.twist, env_bulge=env.bulge)
     valid = feats.valid & inner.valid & env.valid
-    low, high = model.band_at(mean, spread)
+    low, high = model.band_at(mean, spread, feats.slope, feats.roughness)
     return Prediction(tuple(model.targets), mean, spread, feats, inner, env, in_range & valid, valid, low, high)

@@ -16,13 +16,15 @@ robot stayed upright on its patch; plus ``tipped``, the rate of the others, when
   (1 or 2) is chosen per target on a validation split of the training rows. The spread is a
   second, quadratic polynomial fitted to the absolute residuals:
   sigma = sqrt(pi / 2) * E|residual| (the std for Gaussian residuals).
-* the 10-90 % band is calibrated, not assumed Gaussian (split conformal on scaled residuals): the
-  mean and sigma are fitted on one part of the training rows, and on the other part (the
-  calibration rows, never fitted) the 10 % and 90 % quantiles q_lo, q_hi of z = (y - mean) / sigma
-  are taken (with the finite-sample correction); the band is [mean + q_lo sigma, mean + q_hi sigma],
-  clipped to what the target can take (`target_limits`). It may be asymmetric (O and A are skewed
-  near zero). Its coverage on the held-out rows, overall and per third of the slope and roughness
-  ranges, is reported in ``metrics``.
+* the 10-90 % band is calibrated, not assumed Gaussian (split conformal on scaled residuals,
+  Mondrian over a 3 x 3 grid): the mean and sigma are fitted on one part of the training rows;
+  on the other part (the calibration rows, never fitted) the 10 % and 90 % quantiles q_lo, q_hi of
+  z = (y - mean) / sigma are taken (with the finite-sample correction) in each cell of thirds of
+  the slope range x thirds of the roughness range (the whole calibration set's quantiles in a cell
+  with fewer than `MIN_CELL` rows); the band is [mean + q_lo sigma, mean + q_hi sigma], clipped to
+  what the target can take (`target_limits`). It may be asymmetric (O and A are skewed near zero).
+  Its coverage on the held-out rows, overall and per third of the slope and roughness ranges, is
+  reported in ``metrics``.
 
 The correlation length of the training patches is not an input (it cannot be measured cheaply on
 an arbitrary DEM): the model averages over it, and it contributes to the spread.
@@ -48,6 +50,7 @@ MODEL_FORMAT = "tracktrav-mobility-model"
 MODEL_VERSION = 2  # 2: calibrated band quantiles, target limits, sigma floor
 BAND_LEVELS = (0.1, 0.9)  # the band's lower and upper quantile levels
 CALIBRATION_FRACTION = 0.25  # share of the training rows kept to calibrate the band
+MIN_CELL = 30  # fewest calibration rows for a cell's own quantiles
 SIGMA_FLOOR = 1e-3  # smallest sigma, relative to the mean sigma of the fitted rows (z stays finite)
 #: What each base target can take: G >= 0 (m), 0 <= O <= 1, A >= 0; flippers: their joint limits.
 BASE_LIMITS = {"G": (0.0, math.inf), "O": (0.0, 1.0), "A": (0.0, math.inf)}
@@ -185,11 +188,35 @@ def conformal_quantiles(z, levels=BAND_LEVELS) -> tuple[float, float]:
     return float(z[min(max(k_lo - 1, 0), n - 1)]), float(z[min(max(k_hi - 1, 0), n - 1)])
 
 
+def third_index(values, lo: float, hi: float) -> np.ndarray:
+    """Which third (0, 1, 2) of [lo, hi] each of ``values`` (n,) lies in; outside: the end thirds."""
+    edges = np.linspace(lo, hi, 4)[1:-1]
+    return np.clip(np.searchsorted(edges, np.asarray(values, float), side="right"), 0, 2)
+
+
+def band_cells(slope, roughness, ranges: FeatureRanges) -> np.ndarray:
+    """Calibration cell (0..8) of each state: 3 x slope third + roughness third."""
+    return 3 * third_index(slope, *ranges.slope) + third_index(roughness, *ranges.roughness)
+
+
+def calibrate_cells(z, cells) -> tuple[list[float], list[float]]:
+    """`conformal_quantiles` of the scores ``z`` (n,) in each of the 9 ``cells`` (n,); the whole
+    set's in a cell holding fewer than `MIN_CELL` finite scores."""
+    z, cells = np.asarray(z, float), np.asarray(cells)
+    overall = conformal_quantiles(z)
+    low, high = [], []
+    for k in range(9):
+        zk = z[(cells == k) & np.isfinite(z)]
+        q = conformal_quantiles(zk) if len(zk) >= MIN_CELL else overall
+        low.append(q[0])
+        high.append(q[1])
+    return low, high
+
+
 def coverage_by_thirds(inside, values, lo: float, hi: float) -> list[float | None]:
     """Share of ``inside`` (bool, n) in each third of [lo, hi] by ``values`` (n,); values outside the
     range count in the end thirds; None for an empty third."""
-    edges = np.linspace(lo, hi, 4)
-    which = np.clip(np.searchsorted(edges[1:-1], values, side="right"), 0, 2)
+    which = third_index(values, lo, hi)
     return [float(inside[which == k].mean()) if (which == k).any() else None for k in range(3)]
 
 
@@ -215,7 +242,8 @@ class MobilityModel:
     targets : names. powers : (P, 6) monomial exponents (degree <= 4).
     coef : target -> (P_t,) coefficients of the mean; spread_coef : target -> (P_2,) of E|residual|.
     trend : target -> {"coef": cubic polyfit in c (highest power first), "spread_coef": quadratic}.
-    band : target -> {"q_low", "q_high": calibrated quantiles of (y - mean) / sigma, "sigma_floor"}.
+    band : target -> {"q_low", "q_high": (9,) calibrated quantiles of (y - mean) / sigma per
+        `band_cells` cell, "sigma_floor"}.
     limits : target -> (low, high) it can take (``inf`` for none); means and bands are clipped to it.
     metrics : held-out accuracy. info : free metadata (sample counts, seed, ...).
     """
@@ -253,7 +281,8 @@ class MobilityModel:
             used = max(max(len(c) for c in self.coef.values()), max(len(c) for c in self.spread_coef.values()))
             band = [self.band.get(name, {}) for name in self.targets]
             floor = np.array([b.get("sigma_floor", 0.0) for b in band])
-            quantiles = np.array([[b.get("q_low", -SPREAD_Z), b.get("q_high", SPREAD_Z)] for b in band]).T
+            quantiles = np.array([[b.get("q_low", [-SPREAD_Z] * 9), b.get("q_high", [SPREAD_Z] * 9)]
+                                  for b in band], float).reshape(-1, 2, 9).transpose(1, 2, 0)  # (2, 9, T)
             limits = np.array([self.limits.get(name, (-math.inf, math.inf)) for name in self.targets],
                               float).reshape(-1, 2).T
             cached = (mean[:used], spread[:used], used, floor, quantiles, limits)
@@ -268,12 +297,14 @@ class MobilityModel:
         sigma = np.maximum(MAD_TO_STD * (X @ spread_c), floor)
         return mean, sigma
 
-    def band_at(self, mean, sigma) -> tuple[np.ndarray, np.ndarray]:
-        """The calibrated 10-90 % band (low, high), each (N, T), from `evaluate`'s (mean, sigma),
-        clipped to each target's `limits`."""
+    def band_at(self, mean, sigma, slope, roughness) -> tuple[np.ndarray, np.ndarray]:
+        """The calibrated 10-90 % band (low, high), each (N, T), from `evaluate`'s (mean, sigma) at
+        states of reach-window ``slope`` (N,) radians and ``roughness`` (N,) metres, clipped to each
+        target's `limits`."""
         _, _, _, _, quantiles, limits = self.coefficient_matrices()
-        low = np.clip(mean + quantiles[0] * sigma, limits[0], limits[1])
-        high = np.clip(mean + quantiles[1] * sigma, limits[0], limits[1])
+        cells = band_cells(np.reshape(slope, -1), np.reshape(roughness, -1), self.ranges)
+        low = np.clip(mean + quantiles[0][cells] * sigma, limits[0], limits[1])
+        high = np.clip(mean + quantiles[1][cells] * sigma, limits[0], limits[1])
         return low, high
 
     def trend_at(self, target: str, c) -> tuple[np.ndarray, np.ndarray]:
@@ -299,7 +330,8 @@ class MobilityModel:
                 "trend": {k: {"coef": np.asarray(v["coef"], float).tolist(),
                               "spread_coef": np.asarray(v["spread_coef"], float).tolist()}
                           for k, v in self.trend.items()},
-                "band": {k: {q: float(x) for q, x in v.items()} for k, v in self.band.items()},
+                "band": {k: {"q_low": [float(x) for x in v["q_low"]], "q_high": [float(x) for x in v["q_high"]],
+                             "sigma_floor": float(v["sigma_floor"])} for k, v in self.band.items()},
                 "limits": {k: [None if math.isinf(x) else float(x) for x in v] for k, v in self.limits.items()},
                 "metrics": self.metrics, "info": self.info}
 
@@ -336,7 +368,8 @@ class MobilityModel:
                        spread_coef={k: np.array(v, float) for k, v in data["spread_coef"].items()},
                        trend={k: {"coef": np.array(v["coef"], float), "spread_coef": np.array(v["spread_coef"], float)}
                               for k, v in data["trend"].items()},
-                       band={k: {q: float(v[q]) for q in ("q_low", "q_high", "sigma_floor")}
+                       band={k: {"q_low": [float(x) for x in v["q_low"]],
+                                 "q_high": [float(x) for x in v["q_high"]], "sigma_floor": float(v["sigma_floor"])}
                              for k, v in data["band"].items()},
                        limits={k: tuple(_bound(x, sign) for x, sign in zip(v, (-1, 1)))
                                for k, v in data["limits"].items()},
@@ -379,8 +412,10 @@ class MobilityModel:
             b, lim = self.band.get(name), self.limits.get(name)
             if b is None or lim is None:
                 bad(f"target {name} has no 'band' or no 'limits'")
-            if not (all(math.isfinite(b[q]) for q in b) and b["q_low"] <= b["q_high"] and b["sigma_floor"] >= 0):
-                bad(f"the band of {name} must hold finite q_low <= q_high and sigma_floor >= 0")
+            q_low, q_high = np.asarray(b["q_low"], float), np.asarray(b["q_high"], float)
+            if not (q_low.shape == q_high.shape == (9,) and np.isfinite(q_low).all() and np.isfinite(q_high).all()
+                    and (q_low <= q_high).all() and math.isfinite(b["sigma_floor"]) and b["sigma_floor"] >= 0):
+                bad(f"the band of {name} must hold 9 finite q_low <= q_high and a sigma_floor >= 0")
             if len(lim) != 2 or not lim[0] <= lim[1]:
                 bad(f"the limits of {name} must be a pair low <= high")
         extra = sorted(set(self.coef) - set(self.targets))
@@ -499,6 +534,7 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
         values[TIPPED] = tipped.astype(float)
     targets = [t for t, v in values.items() if np.isfinite(v).sum() >= 20]
     limits = target_limits(targets, flipper_limits)
+    cells = band_cells(slope, rough, ranges)
     coef, spread_coef, trend, band, metrics = {}, {}, {}, {}, {}
     for name in targets:
         y = values[name]
@@ -526,15 +562,15 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
                     np.maximum(MAD_TO_STD * (X[idx, :n_spread] @ gamma), floor))
 
         m_cal, s_cal = mean_sigma(cal)
-        q_low, q_high = conformal_quantiles((y[cal] - m_cal) / s_cal)
+        q_low, q_high = calibrate_cells((y[cal] - m_cal) / s_cal, cells[cal])
         band[name] = {"q_low": q_low, "q_high": q_high, "sigma_floor": floor}
         trend_coef = np.polyfit(c[tr], y[tr], TREND_DEGREE)
         trend_spread = np.polyfit(c[tr], np.abs(y[tr] - np.polyval(trend_coef, c[tr])), SPREAD_DEGREE)
         coef[name], spread_coef[name] = beta, gamma
         trend[name] = {"coef": trend_coef, "spread_coef": trend_spread}
         pred, sigma = mean_sigma(te)
-        low = np.clip(pred + q_low * sigma, lo, hi)
-        high = np.clip(pred + q_high * sigma, lo, hi)
+        low = np.clip(pred + np.take(q_low, cells[te]) * sigma, lo, hi)
+        high = np.clip(pred + np.take(q_high, cells[te]) * sigma, lo, hi)
         inside = (y[te] >= low) & (y[te] <= high)
         trend_pred = np.polyval(trend_coef, c[te])
         metrics[name] = {"r2": r2_score(y[te], pred), "mae": float(np.mean(np.abs(y[te] - pred))),
