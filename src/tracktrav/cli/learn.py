@@ -45,8 +45,9 @@ def register(app: typer.Typer) -> None:
         figure: bool = typer.Option(True, "--figure/--no-figure", help="write fig9.png (needs the viz extra)"),
         repair: bool = typer.Option(False, "--repair", help="move unreadable chunks into damaged/ and recompute "
                                     "their rows"),
-        ceiling_groups: int = typer.Option(128, "--ceiling-groups", help="groups of patches sharing nominal "
-                                           "slope, roughness and heading for the noise ceiling (0: skip it)"),
+        ceiling_groups: int = typer.Option(None, "--ceiling-groups", help="groups of patches sharing nominal "
+                                           "slope, roughness and heading for the noise ceiling (default: samples "
+                                           "/ 40, 2 to 128; 0: skip it)"),
         ceiling_replicates: int = typer.Option(8, "--ceiling-replicates", help="patches per noise-ceiling group"),
     ):
         """Learn the robot's mobility: assess it on random patches, regress G, O, A and flipper angles."""

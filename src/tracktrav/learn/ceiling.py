@@ -22,8 +22,14 @@ from ..errors import InputError
 from .patches import FeatureRanges, SampleSpec
 from .regression import TIPPED, target_names, tipped_rows
 
-DEFAULT_GROUPS = 128
+DEFAULT_GROUPS = 128  # at most, by default (`default_groups`)
 DEFAULT_REPLICATES = 8
+
+
+def default_groups(samples: int, replicates: int = DEFAULT_REPLICATES) -> int:
+    """Groups measured by default for a dataset of ``samples``: a fifth of its sample count in
+    extra patches, between 2 and `DEFAULT_GROUPS` groups (the ceiling's error is reported)."""
+    return int(min(DEFAULT_GROUPS, max(2, samples // (5 * max(int(replicates), 1)))))
 
 
 def ceiling_specs(ranges: FeatureRanges, groups: int, replicates: int, seed: int = 0) -> list[SampleSpec]:
@@ -67,7 +73,8 @@ def noise_ceiling(values) -> dict:
     -------
     dict: ``ceiling`` (NaN when fewer than two groups or no variance), ``ceiling_se`` (its
     jackknife standard error over the groups), ``within_var``, ``total_var``, ``groups`` (used),
-    ``samples`` (used).
+    ``samples`` (used). The jackknife runs on the unclamped estimate, so a ceiling clamped at 0
+    still tells how far above 0 it might be.
     """
     values = np.asarray(values, float)
     if values.ndim != 2:
@@ -85,7 +92,7 @@ def noise_ceiling(values) -> dict:
     within, total, ceiling = _anova(means, squares, n, np.ones(len(n), bool))
     if len(n) >= 3:  # jackknife: leave one group out at a time
         leave = ~np.eye(len(n), dtype=bool)
-        jack = np.array([_anova(means, squares, n, keep_g)[2] for keep_g in leave])
+        jack = np.array([_anova(means, squares, n, keep_g, clamp=False)[2] for keep_g in leave])
         jack = jack[np.isfinite(jack)]
         if len(jack) == len(n):
             out["ceiling_se"] = float(math.sqrt((len(n) - 1) * np.mean((jack - jack.mean()) ** 2)))
@@ -93,11 +100,14 @@ def noise_ceiling(values) -> dict:
     return out
 
 
-def _anova(means, squares, n, keep) -> tuple[float, float, float]:
-    """(within variance, total variance, ceiling) of the groups ``keep``."""
+def _anova(means, squares, n, keep, clamp: bool = True) -> tuple[float, float, float]:
+    """(within variance, total variance, ceiling) of the groups ``keep``; without ``clamp`` the
+    between-group part may be negative (for the jackknife, which a clamp at 0 would shrink)."""
     means, squares, n = means[keep], squares[keep], n[keep]
     within = float(squares.sum() / (n - 1).sum())
-    between = max(float(np.var(means, ddof=1) - within * np.mean(1.0 / n)), 0.0)
+    between = float(np.var(means, ddof=1) - within * np.mean(1.0 / n))
+    if clamp:
+        between = max(between, 0.0)
     total = between + within
     return within, total, between / total if total > 0 else math.nan
 

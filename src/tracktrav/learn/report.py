@@ -57,9 +57,12 @@ def timing_lines(table: dict) -> list[str]:
 
 def accuracy_lines(metrics: dict) -> list[str]:
     """Held-out accuracy per target: model R2 beside the noise ceiling, MAE, trend R2, degree."""
-    lines = [f"{'target':<22}{'R2':>8}{'ceiling':>9}{'MAE':>10}{'trend R2':>10}{'trend MAE':>11}{'deg':>5}"]
+    lines = [f"{'target':<22}{'R2':>8}{'ceiling +/- se':>16}{'MAE':>10}{'trend R2':>10}{'trend MAE':>11}{'deg':>5}"]
     for name, m in metrics.items():
-        lines.append(f"{name:<22}{m['r2']:>8.3f}{_fmt_ratio(m.get('ceiling')):>9}{m['mae']:>10.4g}"
+        ceiling = _fmt_ratio(m.get("ceiling"))
+        if m.get("ceiling_se") is not None and m["ceiling_se"] == m["ceiling_se"]:
+            ceiling += f" +/- {m['ceiling_se']:.2f}"
+        lines.append(f"{name:<22}{m['r2']:>8.3f}{ceiling:>16}{m['mae']:>10.4g}"
                      f"{m['trend_r2']:>10.3f}{m['trend_mae']:>11.4g}{m['degree']:>5d}")
     return lines
 

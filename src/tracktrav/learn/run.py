@@ -18,7 +18,7 @@ from ..errors import InputError, require
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from . import report
-from .ceiling import DEFAULT_GROUPS, DEFAULT_REPLICATES, ceiling_specs, measure_noise_ceiling
+from .ceiling import DEFAULT_REPLICATES, ceiling_specs, default_groups, measure_noise_ceiling
 from .dataset import DatasetFolder, Manifest, dataset_lock, open_dataset, robot_hash, write_json
 from .engines import check_engine, make_engine
 from .patches import SAMPLERS, FeatureRanges, check_ranges, sample_specs
@@ -168,13 +168,14 @@ class LearnResult:
 
 
 def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure: bool = True,
-          test_fraction: float = 0.2, ceiling_groups: int = DEFAULT_GROUPS,
+          test_fraction: float = 0.2, ceiling_groups: int | None = None,
           ceiling_replicates: int = DEFAULT_REPLICATES, **kwargs) -> LearnResult:
     """`generate`, then fit the models on the first ``samples`` rows and write the reports.
 
-    With ``ceiling_groups`` > 0 the noise ceiling of every target (`ceiling.measure_noise_ceiling`,
-    ``ceiling_groups`` x ``ceiling_replicates`` extra patches, evaluated in this process, not
-    stored in the dataset) is written beside the held-out R^2 (``metrics[target]["ceiling"]``).
+    Unless ``ceiling_groups`` is 0 the noise ceiling of every target (`ceiling.measure_noise_ceiling`,
+    ``ceiling_groups`` (default `ceiling.default_groups`) x ``ceiling_replicates`` extra patches,
+    evaluated in this process, not stored in the dataset) is written beside the held-out R^2
+    (``metrics[target]["ceiling"]``, ``"ceiling_se"``) and in ``summary.json`` (``noise_ceiling``).
 
     Writes into ``out_dir``: ``model.json`` (`MobilityModel`), ``summary.json`` (held-out
     accuracy, Table 1-style timings beside the paper's, the machine, the run's counts),
@@ -183,6 +184,8 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     """
     if figure:
         require("matplotlib", "viz")  # fail before the long run, not after it
+    if ceiling_groups is None:
+        ceiling_groups = default_groups(check_samples(samples), ceiling_replicates)
     if ceiling_groups:  # bad counts fail before the long run
         ceiling_specs(kwargs.get("ranges") or FeatureRanges(), ceiling_groups, ceiling_replicates)
     folder, stats = generate(robot, out_dir, samples, **kwargs)
@@ -201,6 +204,7 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
                    "seconds": time.perf_counter() - start, "targets": per_target}
         for name, metric in model.metrics.items():
             metric["ceiling"] = per_target.get(name, {}).get("ceiling")
+            metric["ceiling_se"] = per_target.get(name, {}).get("ceiling_se")
     model.info.update(seed=m.seed, sampler=m.sampler, samples=int(samples), evaluator=m.evaluator)
     timings = report.timing_table(columns)
     summary = {"robot": {"name": robot.name, "hash": m.robot_hash}, "method": m.method, "seed": m.seed,
