@@ -99,3 +99,12 @@ def test_band_round_trips_through_the_file(learnt):
     b = again.band_at(*again.evaluate(*f), f[0], f[1])
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_table_1_file_shows_coverage_and_ceiling(learnt):
+    text = (learnt / "timings.md").read_text()
+    summary = json.loads((learnt / "summary.json").read_text())
+    m = summary["accuracy"]["O"]
+    assert "| target | R2 | noise ceiling | band coverage | by slope third | by roughness third |" in text
+    assert f"| O | {m['r2']:.2f} | {m['ceiling']:.2f}" in text and f"| {m['band_coverage']:.2f} |" in text
+    assert "| Stabilisation |" in text

@@ -82,6 +82,21 @@ def _fmt_ratio(v) -> str:
     return "-" if v is None or v != v else f"{v:.2f}"
 
 
+def markdown_accuracy_table(metrics: dict) -> str:
+    """Held-out R2 beside the noise ceiling and the calibrated band's coverage (overall and per
+    third of the slope and roughness ranges), as markdown."""
+    rows = ["| target | R2 | noise ceiling | band coverage | by slope third | by roughness third |",
+            "|---|---|---|---|---|---|"]
+    for name, m in metrics.items():
+        ceiling = _fmt_ratio(m.get("ceiling"))
+        if m.get("ceiling_se") is not None and m["ceiling_se"] == m["ceiling_se"]:
+            ceiling += f" ± {m['ceiling_se']:.2f}"
+        rows.append(f"| {name} | {_fmt_ratio(m['r2'])} | {ceiling} | {m['band_coverage']:.2f} | "
+                    f"{' / '.join(_fmt_ratio(v) for v in m['band_coverage_by_slope'])} | "
+                    f"{' / '.join(_fmt_ratio(v) for v in m['band_coverage_by_roughness'])} |")
+    return "\n".join(rows) + "\n"
+
+
 def markdown_timing_table(table: dict, machine_text: str) -> str:
     """The Table 1 comparison as markdown, naming the machine."""
     rows = ["| stage | this run, mean ms | paper (Table 1), ms |", "|---|---|---|"]

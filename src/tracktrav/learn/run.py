@@ -223,7 +223,9 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     write_json(paths["summary"], summary)
     from .._files import write_text_atomic
 
-    write_text_atomic(paths["timings"], report.markdown_timing_table(timings, report.machine_line()), "timings")
+    write_text_atomic(paths["timings"], report.markdown_timing_table(timings, report.machine_line())
+                      + "\nHeld-out accuracy and the calibrated 10-90 % band (target coverage 0.80 ± 0.05):\n\n"
+                      + report.markdown_accuracy_table(model.metrics), "timings")
     if figure:
         from ..viz.learn import plot_mobility
 
