@@ -51,7 +51,8 @@ MODEL_VERSION = 2  # 2: calibrated band quantiles, target limits, sigma floor
 BAND_LEVELS = (0.1, 0.9)  # the band's lower and upper quantile levels
 CALIBRATION_FRACTION = 0.25  # share of the training rows kept to calibrate the band
 MIN_CELL = 30  # fewest calibration rows for a cell's own quantiles
-SIGMA_FLOOR = 1e-3  # smallest sigma, relative to the mean sigma of the fitted rows (z stays finite)
+SIGMA_FLOOR = 0.1  # smallest sigma, relative to the mean sigma of the fitted rows: where the spread
+# polynomial dips to ~0, z = residual / sigma would explode and widen every band of its cell
 #: What each base target can take: G >= 0 (m), 0 <= O <= 1, A >= 0; flippers: their joint limits.
 BASE_LIMITS = {"G": (0.0, math.inf), "O": (0.0, 1.0), "A": (0.0, math.inf)}
 BASE_TARGETS = ("G", "O", "A")
