@@ -10,7 +10,7 @@ from tracktrav.learn.regression import (FEATURES, BASE_LIMITS, conformal_quantil
                                         plane_features, target_limits)
 
 RANGES = FeatureRanges(slope=(0.0, 0.4), roughness=(0.0, 0.2))
-N = 12000
+N = 24000
 
 
 @pytest.fixture(scope="module")
@@ -34,15 +34,16 @@ def skewed():
 
 
 def test_held_out_coverage_is_80_percent_overall_and_per_third(skewed):
-    # Tolerance: 3000 held-out rows, 1000 per third, and 2250 calibration rows. Binomial std of a
-    # coverage of 0.8 is 0.013 per third plus 0.008 from the calibration quantiles: 0.015 in all,
-    # so +/- 0.05 is more than 3 sigma (a failure by chance has odds below 1 in 1000 per check);
-    # the overall figure (std 0.011) is held to +/- 0.035.
+    # Tolerance: 6000 held-out rows (2000 per third) and 4500 calibration rows (500 per cell of
+    # slope x roughness thirds). Binomial std of a 0.8 coverage: 0.009 from the held-out rows of a
+    # third, plus 0.018 per cell from its calibration quantiles, averaged over the third's 3 cells:
+    # 0.010; 0.014 in all, so +/- 0.05 is 3.7 sigma (odds of a failure by chance ~2e-4 per check,
+    # 0.5 % for the 24 checks). Overall (std ~0.008) is held to +/- 0.03.
     _, model = skewed
     for name in ("G", "O", "A", "flipper_fl"):
         m = model.metrics[name]
-        assert m["n_test"] == 3000 and m["n_calibration"] == 2250
-        assert m["band_coverage"] == pytest.approx(0.80, abs=0.035), name
+        assert m["n_test"] == 6000 and m["n_calibration"] == 4500
+        assert m["band_coverage"] == pytest.approx(0.80, abs=0.03), name
         for third in m["band_coverage_by_slope"] + m["band_coverage_by_roughness"]:
             assert third == pytest.approx(0.80, abs=0.05), (name, m)
 
