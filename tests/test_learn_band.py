@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tracktrav.learn.patches import FeatureRanges
-from tracktrav.learn.regression import (FEATURES, BASE_LIMITS, conformal_quantiles, coverage_by_thirds, fit_model,
+from tracktrav.learn.regression import (BASE_LIMITS, FEATURES, conformal_quantiles, coverage_by_thirds, fit_model,
                                         plane_features, target_limits)
 
 RANGES = FeatureRanges(slope=(0.0, 0.4), roughness=(0.0, 0.2))

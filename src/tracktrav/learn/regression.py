@@ -488,6 +488,12 @@ def split_indices(n: int, test_fraction: float, seed: int) -> tuple[np.ndarray, 
     return np.sort(perm[n_test:]), np.sort(perm[:n_test])
 
 
+def _mean_sigma(X, beta, gamma, limits, floor) -> tuple[np.ndarray, np.ndarray]:
+    """Mean (clipped to ``limits``) and floored sigma of the rows ``X`` (n, P) of the design matrix."""
+    return (np.clip(X[:, :len(beta)] @ beta, *limits),
+            np.maximum(MAD_TO_STD * (X[:, :len(gamma)] @ gamma), floor))
+
+
 def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, ranges: FeatureRanges,
               window_half_size: float, envelope: tuple[float, float, float], test_fraction: float = 0.2,
               seed: int = 0, flipper_limits: dict | None = None) -> MobilityModel:
@@ -558,18 +564,14 @@ def fit_model(columns: dict, *, robot_name: str, robot_hash: str, method: str, r
         gamma = _ridge(X[fit_rows, :n_spread], residual)
         floor = SIGMA_FLOOR * MAD_TO_STD * max(float(residual.mean()), 1e-300)
 
-        def mean_sigma(idx):
-            return (np.clip(X[idx, :p] @ beta, lo, hi),
-                    np.maximum(MAD_TO_STD * (X[idx, :n_spread] @ gamma), floor))
-
-        m_cal, s_cal = mean_sigma(cal)
+        m_cal, s_cal = _mean_sigma(X[cal], beta, gamma, (lo, hi), floor)
         q_low, q_high = calibrate_cells((y[cal] - m_cal) / s_cal, cells[cal])
         band[name] = {"q_low": q_low, "q_high": q_high, "sigma_floor": floor}
         trend_coef = np.polyfit(c[tr], y[tr], TREND_DEGREE)
         trend_spread = np.polyfit(c[tr], np.abs(y[tr] - np.polyval(trend_coef, c[tr])), SPREAD_DEGREE)
         coef[name], spread_coef[name] = beta, gamma
         trend[name] = {"coef": trend_coef, "spread_coef": trend_spread}
-        pred, sigma = mean_sigma(te)
+        pred, sigma = _mean_sigma(X[te], beta, gamma, (lo, hi), floor)
         low = np.clip(pred + np.take(q_low, cells[te]) * sigma, lo, hi)
         high = np.clip(pred + np.take(q_high, cells[te]) * sigma, lo, hi)
         inside = (y[te] >= low) & (y[te] <= high)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 
@@ -60,7 +61,7 @@ def accuracy_lines(metrics: dict) -> list[str]:
     lines = [f"{'target':<22}{'R2':>8}{'ceiling +/- se':>16}{'MAE':>10}{'trend R2':>10}{'trend MAE':>11}{'deg':>5}"]
     for name, m in metrics.items():
         ceiling = _fmt_ratio(m.get("ceiling"))
-        if m.get("ceiling_se") is not None and m["ceiling_se"] == m["ceiling_se"]:
+        if m.get("ceiling_se") is not None and not math.isnan(m["ceiling_se"]):
             ceiling += f" +/- {m['ceiling_se']:.2f}"
         lines.append(f"{name:<22}{m['r2']:>8.3f}{ceiling:>16}{m['mae']:>10.4g}"
                      f"{m['trend_r2']:>10.3f}{m['trend_mae']:>11.4g}{m['degree']:>5d}")
@@ -79,7 +80,7 @@ def coverage_lines(metrics: dict) -> list[str]:
 
 
 def _fmt_ratio(v) -> str:
-    return "-" if v is None or v != v else f"{v:.2f}"
+    return "-" if v is None or math.isnan(v) else f"{v:.2f}"
 
 
 def markdown_accuracy_table(metrics: dict) -> str:
@@ -89,7 +90,7 @@ def markdown_accuracy_table(metrics: dict) -> str:
             "|---|---|---|---|---|---|"]
     for name, m in metrics.items():
         ceiling = _fmt_ratio(m.get("ceiling"))
-        if m.get("ceiling_se") is not None and m["ceiling_se"] == m["ceiling_se"]:
+        if m.get("ceiling_se") is not None and not math.isnan(m["ceiling_se"]):
             ceiling += f" ± {m['ceiling_se']:.2f}"
         rows.append(f"| {name} | {_fmt_ratio(m['r2'])} | {ceiling} | {m['band_coverage']:.2f} | "
                     f"{' / '.join(_fmt_ratio(v) for v in m['band_coverage_by_slope'])} | "
