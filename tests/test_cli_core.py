@@ -30,11 +30,12 @@ def test_assess_json_is_exactly_one_object(capsys, dem):
     data = json.loads(out)
     assert data["pose"]["yaw_deg"] == pytest.approx(30, abs=0.5)
     assert data["costs"]["O"] < 1e-4 and len(data["flippers"]) == 4
+    assert (data["status"], data["reason"]) == ("rest", "")
 
 
 def test_assess_table_and_picture(capsys, dem, tmp_path):
     code, out, _ = run(capsys, "assess", dem, "--robot", "scout", "--x", 0, "--y", 0, "--png", tmp_path / "s.png")
-    assert code == 0 and "costs  G" in out and "front_left" in out
+    assert code == 0 and "costs  G" in out and "front_left" in out and "status rest" in out
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -44,6 +45,7 @@ def test_demo_prints_a_table(capsys):
     for name in ("flat plane", "20 deg slope, uphill", "20 deg slope, across", "20 cm step, astride", "rough 5 cm",
                  "stairs"):
         assert name in out
+    assert "status" in out and "rest" in out  # every state's outcome is named in the table
     assert "pictures in" not in out
 
 

@@ -28,7 +28,9 @@ def print_assessment(a, title: str = "") -> None:
     p, dr, t = d["pose"], d["drift"], d["timings_ms"]
     if title:
         console.print(f"[bold]{title}[/bold]")
-    console.print(f"method {d['method']}   converged {d['converged']} after {d['steps']} steps")
+    console.print(f"method {d['method']}   status {d['status']}   converged {d['converged']} after {d['steps']} steps")
+    if d["reason"]:
+        console.print(f"reason {d['reason']}")
     console.print(f"pose   x {p['x']:.3f} m   y {p['y']:.3f} m   z {p['z']:.3f} m   roll {p['roll_deg']:.2f} deg   "
                   f"pitch {p['pitch_deg']:.2f} deg   yaw {p['yaw_deg']:.2f} deg")
     console.print(f"drift  dx {dr['dx'] * 1e3:.1f} mm   dy {dr['dy'] * 1e3:.1f} mm   dyaw {dr['dyaw_deg']:.3f} deg")
@@ -108,14 +110,14 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         if pictures and output.exists() and not output.is_dir():
             raise InputError(f"--output {output} is a file: give a folder for the pictures")
-        table = Table("terrain", "yaw deg", "z m", "roll deg", "pitch deg", "flippers deg", "G m", "O", "A",
-                      "steps", "ms", title=f"{model.name} ({method})")
+        table = Table("terrain", "yaw deg", "status", "z m", "roll deg", "pitch deg", "flippers deg", "G m", "O",
+                      "A", "steps", "ms", title=f"{model.name} ({method})")
         entries = []
         for name, terrain, x, yaw in demo_scenes(generators):
             a = assess(terrain, model, x, 0.0, math.radians(yaw), method=method)
             flips = " ".join(f"{math.degrees(v):.0f}{'' if c else ('L' if lim else '?')}"
                              for v, c, lim in zip(a.flipper_angles, a.flipper_in_contact, a.flipper_at_limit))
-            table.add_row(name, f"{yaw:.0f}", f"{a.z:.3f}", f"{math.degrees(a.roll):.2f}",
+            table.add_row(name, f"{yaw:.0f}", a.status, f"{a.z:.3f}", f"{math.degrees(a.roll):.2f}",
                           f"{math.degrees(a.pitch):.2f}", flips, f"{a.G:.3f}", f"{a.O:.4f}", f"{a.A:.3f}",
                           f"{a.steps}{'' if a.converged else '!'}", f"{a.timings['total']:.1f}")
             entries.append((name, terrain, a))
