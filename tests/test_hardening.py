@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tracktrav import assess_many
+from tracktrav import assess, assess_many
 from tracktrav._files import atomic_output, check_output_path
 from tracktrav.cli import main
 from tracktrav.errors import InputError, PhysicsError, quote
@@ -655,3 +655,12 @@ def test_a_library_batch_s_workers_die_with_their_parent():
     finally:
         job.kill()
         job.wait()
+
+
+def test_a_robot_leaving_the_patch_stops_algorithm_1_at_once():
+    """The step loop ends as soon as the chassis is off the simulated patch, not at the step cap."""
+    unstable = AssessOptions()
+    object.__setattr__(unstable, "timestep", 1.0)  # a divergence that throws the robot off at once
+    a = assess(generators.plane(4.0, 0.05), load_robot("talos"), 0.0, 0.0, 0.0, method="physics", options=unstable)
+    assert a.status == "left_terrain" and "fell through the terrain" in a.reason
+    assert a.steps < 20 < unstable.max_steps

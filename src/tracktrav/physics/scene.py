@@ -249,6 +249,24 @@ class Patch:
 UNKNOWN_DEPTH = 1.0  # m below the lowest known cell: where a simulated patch puts unknown cells
 
 
+def off_patch_reason(scene: "Scene", h_range: float | None = None) -> str:
+    """Why the chassis is off the simulated patch ("" when it is on it): it fell through the
+    terrain (below its lowest cell by more than half the robot's reach), slid beyond its edge, or
+    (given the patch's height range ``h_range``, m) flew above it. MuJoCo raises no warning for
+    these; Algorithm 1 checks it every step and stops at once."""
+    cx, cy, cz = scene.data.xpos[scene.chassis_body]
+    reach = scene.robot.reach
+    half = (scene.n - 1) / 2 * scene.resolution
+    if not (np.isfinite(cz) and cz >= -0.5 * reach):
+        return f"the robot fell through the terrain (chassis {-cz:.3g} m below its lowest cell)"
+    if max(abs(cx), abs(cy)) > half:
+        return (f"the robot slid off the simulated patch ({max(abs(cx), abs(cy)):.3g} m from its centre, "
+                f"half-size {half:.3g} m)")
+    if h_range is not None and cz > h_range + 5 * reach:
+        return f"the robot left the terrain upwards (chassis {cz - h_range:.3g} m above it)"
+    return ""
+
+
 def extract_patch(terrain: Terrain, robot: RobotModel, x: float, y: float, margin: float) -> Patch:
     """The square patch around (x, y) that the scene simulates; `InputError` when it is unusable.
 

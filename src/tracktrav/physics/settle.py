@@ -13,7 +13,7 @@ from ..robot.model import RobotModel
 from ..terrain.features import fit_plane
 from ..transforms import matrix_from_rpy, quat_from_matrix, rpy_from_plane
 from .guards import check_step, warning_counts
-from .scene import Patch, Scene
+from .scene import Patch, Scene, off_patch_reason
 
 
 @dataclass
@@ -108,6 +108,8 @@ def settle(scene: Scene, options, state: dict) -> SettleResult:
         history[step] = (linear, angular)
         qpos_history[step + 1] = d.qpos
         calm = calm + 1 if (linear < options.linear_tolerance and angular < options.angular_tolerance) else 0
+        if off_patch_reason(scene):  # left the simulated patch: no rest to wait for (the state names it)
+            return SettleResult(False, step + 1, history[:step + 1].copy(), qpos_history[:step + 2].copy())
         if calm >= options.rest_steps:
             return SettleResult(True, step + 1, history[:step + 1].copy(), qpos_history[:step + 2].copy())
     return SettleResult(False, options.max_steps, history, qpos_history)

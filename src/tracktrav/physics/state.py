@@ -14,7 +14,7 @@ from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
 from ..transforms import matrix_from_quat, rpy_from_matrix, wrap_angle
 from .articulate import articulate
-from .scene import extract_patch, get_scene
+from .scene import extract_patch, get_scene, off_patch_reason
 from .settle import overlay_height, plane_orientation, reset_robot, settle
 
 
@@ -66,7 +66,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
     reset_robot(scene, robot, xl, yl, z0, roll0, pitch0, yaw, bogies0)
     where = {"x": float(x), "y": float(y), "yaw_deg": float(np.degrees(yaw))}
     settled = settle(scene, options, where)
-    off_patch = _off_patch(scene, patch, robot, h_range)
+    off_patch = off_patch_reason(scene, h_range)
     t1 = time.perf_counter()
 
     m, d = scene.model, scene.data
@@ -118,22 +118,6 @@ def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_
     if not settled.converged:
         return "not_converged", f"not converged: still moving after {settled.steps} steps (the cap)"
     return "rest", ""
-
-
-def _off_patch(scene, patch, robot: RobotModel, h_range: float) -> str:
-    """Why the settled chassis is off the simulated patch ("" when it is on it): it fell through the
-    terrain (below its lowest cell by more than half the robot's reach), flew above it, or slid
-    beyond its edge. MuJoCo raises no warning for these."""
-    cx, cy, cz = scene.data.xpos[scene.chassis_body]
-    half = (patch.heights_local.shape[0] - 1) / 2 * patch.terrain.resolution
-    if not (np.isfinite(cz) and cz >= -0.5 * robot.reach):
-        return f"the robot fell through the terrain (chassis {-cz:.3g} m below its lowest cell)"
-    if cz > h_range + 5 * robot.reach:
-        return f"the robot left the terrain upwards (chassis {cz - h_range:.3g} m above it)"
-    if max(abs(cx), abs(cy)) > half:
-        return (f"the robot slid off the simulated patch ({max(abs(cx), abs(cy)):.3g} m from its centre, "
-                f"half-size {half:.3g} m)")
-    return ""
 
 
 def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:
