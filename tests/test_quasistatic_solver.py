@@ -243,3 +243,24 @@ def test_a_yaw_that_holds_no_angle_is_refused(talos, method):
     assert b.valid.tolist() == [False, True] and "|yaw| at most 1e6 rad" in b.reason[0]
     with pytest.raises(InputError, match=r"yaw must be within \+/-1e\+06 rad"):
         assess(terrain, talos, 0.0, 0.0, 1e308, method=method)
+
+
+@pytest.mark.parametrize("method", ["quasistatic", "physics"])
+def test_perturbed_starts_measure_how_well_defined_a_rest_is(talos, method):
+    plane = gen.plane(4.0, 0.05, slope=np.radians(10))
+    a = assess(plane, talos, 0.0, 0.0, 0.3, method=method, options={"perturb": 2})
+    assert 0.0 <= a.spread < np.radians(0.1)  # a plane has one rest, wherever the robot is put down
+    assert a.to_dict()["spread_deg"] == pytest.approx(np.degrees(a.spread))
+    assert np.isnan(assess(plane, talos, 0.0, 0.0, 0.3, method=method).spread)
+    with pytest.raises(InputError, match=r"option perturb must be an integer in \[0, 16\]"):
+        assess(plane, talos, 0.0, 0.0, 0.3, method=method, options={"perturb": -1})
+
+
+def test_the_spread_is_the_largest_difference_of_the_changed_starts(talos):
+    terrain = gen.rough(4.0, 0.05, roughness=0.12, correlation_length=0.2, rng=21)
+    a = assess(terrain, talos, 0.3, -0.2, 1.1, method="quasistatic", options={"perturb": 2})
+    poses = [(a.roll, a.pitch)] + [
+        (b.roll, b.pitch) for b in (assess(terrain, talos, 0.3, -0.2, 1.1, method="quasistatic",
+                                           options={"overlay_roll": float(r)}) for r in np.radians([0.3, -0.3]))]
+    p = np.array(poses)
+    assert a.spread == pytest.approx(np.abs(p[:, None] - p[None]).max(), abs=1e-12)

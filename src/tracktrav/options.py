@@ -58,8 +58,10 @@ class AssessOptions:
         get soft along the normal, so ``"noslip"`` uses the elliptic model there.
     drop_height : m, gap between the robot's lowest point and the terrain when it is overlaid.
         The overlay is level with the best-fit plane of the terrain under the robot (bogies at 0).
-    overlay_roll : rad added to the overlay's roll (default 0): a small change of the start, to
-        measure how sensitive a rest is to it (bench/validate_quasistatic.py).
+    overlay_roll : rad added to the overlay's roll (default 0), and to the quasi-static solve's
+        start: a small change of the start, to measure how sensitive a rest is to it.
+    perturb : k extra stable states (0-16, default 0) from starts rolled by +/-0.3, +/-0.6, ... deg
+        more; `Assessment.spread` is then the largest roll or pitch difference between the rests.
     patch_margin : m of terrain simulated beyond the robot's reach.
 
     Algorithm 2:
@@ -81,6 +83,7 @@ class AssessOptions:
     friction: float = 3.0
     drop_height: float = 0.005
     overlay_roll: float = 0.0
+    perturb: int = 0
     patch_margin: float = 0.15
     flipper_tolerance: float | None = 0.0005
     clearance_spacing: float = 0.02
@@ -101,6 +104,9 @@ class AssessOptions:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= high:
                 raise InputError(f"option {name} must be an integer in [1, {high}], got {quote(value)}")
+        if isinstance(self.perturb, bool) or not isinstance(self.perturb, int) or not 0 <= self.perturb <= 16:
+            raise InputError(f"option perturb must be an integer in [0, 16] (extra settles from changed starts), "
+                             f"got {quote(self.perturb)}")
         if not isinstance(self.overlay_roll, (int, float)) or not abs(self.overlay_roll) <= 0.2:
             raise InputError(f"option overlay_roll must be a number of at most 0.2 rad in size, got {quote(self.overlay_roll)}")
         if self.contact not in CONTACT_MODES:

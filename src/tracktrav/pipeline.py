@@ -65,7 +65,8 @@ def assess(terrain: Terrain, robot: RobotModel, x, y, yaw, *, method: str = "phy
 
     Returns
     -------
-    Assessment, with its ``status`` (`tracktrav.result.STATUSES`) and ``reason``.
+    Assessment, with its ``status`` (`tracktrav.result.STATUSES`) and ``reason``; with
+    ``options.perturb = k`` also its ``spread`` over k changed starts (`perturbation_spread`).
 
     Raises
     ------
@@ -77,15 +78,42 @@ def assess(terrain: Terrain, robot: RobotModel, x, y, yaw, *, method: str = "phy
     options = _check_inputs(terrain, robot, method, options)
     x, y, yaw = check_state(x, y, yaw)
     t0 = time.perf_counter()
+    state = _stable_state(terrain, robot, x, y, yaw, method, options)
+    a = assessment_from_state(state, robot, options, method, (x, y, yaw), t0)
+    if options.perturb:
+        a.spread = perturbation_spread(terrain, robot, x, y, yaw, method, options, state)
+    return a
+
+
+#: the k-th changed start of `AssessOptions.perturb` rolls the overlay by this much more, alternating
+#: in sign and growing: +0.3, -0.3, +0.6, -0.6, ... deg (the validation's change of start).
+PERTURB_ROLL = np.radians(0.3)
+
+
+def _stable_state(terrain, robot, x, y, yaw, method, options) -> StableState:
     if method == "quasistatic":
         from . import quasistatic
 
-        state, _ = quasistatic.stable_state(terrain, robot, x, y, yaw, options)
-    else:
-        from .physics import stable_state
+        return quasistatic.stable_state(terrain, robot, x, y, yaw, options)[0]
+    from .physics import stable_state
 
-        state = stable_state(terrain, robot, x, y, yaw, options)
-    return assessment_from_state(state, robot, options, method, (x, y, yaw), t0)
+    return stable_state(terrain, robot, x, y, yaw, options)
+
+
+def perturbation_spread(terrain, robot, x, y, yaw, method, options, state: StableState) -> float:
+    """Largest roll or pitch difference (rad) between ``state`` and the rests from ``options.perturb``
+    changed starts (see `PERTURB_ROLL`). Near 0: a well-defined rest; above about 2 deg the rest
+    depends on how the robot is put down (bench/validate_quasistatic.py calls such states ambiguous).
+    """
+    from dataclasses import replace
+
+    poses = [(state.roll, state.pitch)]
+    for k in range(1, options.perturb + 1):
+        roll = options.overlay_roll + (1 if k % 2 else -1) * PERTURB_ROLL * ((k + 1) // 2)
+        s = _stable_state(terrain, robot, x, y, yaw, method, replace(options, overlay_roll=float(roll), perturb=0))
+        poses.append((s.roll, s.pitch))
+    p = np.array(poses)
+    return float(np.max(np.abs(p[:, None, :] - p[None, :, :])))
 
 
 def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOptions, method: str, path,

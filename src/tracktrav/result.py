@@ -107,6 +107,8 @@ class Assessment:
     stages : snapshots of Algorithms 1 and 2 (`tracktrav.physics.Snapshot`, the paper's Fig. 4);
         empty for the quasi-static method. Not part of the JSON.
     status, reason : one of `STATUSES` and, when it is not "rest", a one-line reason.
+    spread : largest roll or pitch difference (rad) between this rest and those from changed starts
+        (`AssessOptions.perturb`; NaN when not measured).
     """
 
     method: str
@@ -142,6 +144,7 @@ class Assessment:
     stages: tuple = ()
     status: str = "rest"
     reason: str = ""
+    spread: float = float("nan")
 
     def to_dict(self) -> dict:
         """The public JSON contract of `tracktrav assess --json` (add keys, never rename).
@@ -152,6 +155,7 @@ class Assessment:
             "method": self.method,
             "status": self.status,
             "reason": self.reason,
+            "spread_deg": _deg(self.spread),
             "converged": bool(self.converged),
             "steps": int(self.steps),
             "drift_modelled": bool(self.drift_modelled),

@@ -40,7 +40,7 @@ STATUS_NAMES = ("rest", "not_converged", "tipped_over", "left_terrain", "off_map
 Z, ROLL, PITCH, G_COST, O_COST, A_COST, COM_X, COM_Y, COM_Z, LIFT = range(10)
 N_FLOAT = 10
 # entries of the options array
-OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER = range(5)
+OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER, OPT_ROLL0 = range(6)
 
 #: Per-thread buffers of `solve_state` (`new_workspace`); ``n_near`` holds the near sample and vertex
 #: counts and, in [2], a running count of QP activations (a diagnostic).
@@ -146,8 +146,9 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     ----------
     robot : RobotArrays; grid : TerrainGrid
     x, y, yaw : metres, radians.
-    opts : ndarray (5,): O's weights (roll, pitch, yaw), flipper tolerance (< 0: the paper's plain
-        increments, else exact contact), cap on the support solve's steps.
+    opts : ndarray (6,): O's weights (roll, pitch, yaw), flipper tolerance (< 0: the paper's plain
+        increments, else exact contact), cap on the support solve's steps, roll (rad) added to the
+        start (`AssessOptions.overlay_roll`).
     ws : Workspace.
     out_f : (N_FLOAT,), out_bogie : (nb,), out_flip : (nf,), out_flag : (nf,) int8 (1 contact,
         2 at limit), contacts : (K, 3) buffer (K = 0: keep none).
@@ -166,7 +167,7 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     n = 3 + robot.coupling.shape[1]
     theta = np.empty(n)
     status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta,
-                                      np.zeros(robot.coupling.shape[1]))
+                                      np.zeros(robot.coupling.shape[1]), opts[OPT_ROLL0])
     if status == LEFT_TERRAIN:
         return S_LEFT_TERRAIN, iters, 0, 0
     lift = lift_out(robot, grid, x, y, yaw, nv, ws, theta)

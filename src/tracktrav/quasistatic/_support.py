@@ -427,7 +427,7 @@ def _step_size(scale, rho_b, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
-def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
+def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start, roll0):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
     Parameters
@@ -439,6 +439,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
     ws : Workspace (`tracktrav.quasistatic._kernel.new_workspace`).
     theta : ndarray (3 + ns,), receives the pose.
     s_start : ndarray (ns,), the bogie variables to start from.
+    roll0 : rad added to the start's roll (0: level with the best-fit plane).
 
     Returns
     -------
@@ -460,6 +461,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start):
     for k in range(ns):
         theta[3 + k] = s_start[k]
     theta[1], theta[2] = initial_orientation(robot, grid, x, y, yaw, robot.base_radius)
+    theta[1] += roll0
     set_frame(theta, x, y, yaw, coupling, frame)
     shift = _evaluate(robot, grid, ws, frame, 0, False)
     if shift != shift:

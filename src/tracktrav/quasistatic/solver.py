@@ -108,7 +108,7 @@ def _kernel_options(robot: RobotModel, options: AssessOptions) -> np.ndarray:
     w = options.weights if options.weights is not None else robot.cost_weights
     weights = check_weights(w)
     tol = options.flipper_tolerance
-    return np.array([*weights, -1.0 if tol is None else float(tol), float(MAX_ITER)])
+    return np.array([*weights, -1.0 if tol is None else float(tol), float(MAX_ITER), float(options.overlay_roll)])
 
 
 def _vertex_capacity(compiled: CompiledRobot, resolution: float) -> int:
@@ -128,7 +128,8 @@ def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOp
     states : array_like of shape (N, 3): (x, y, yaw) rows, metres and radians.
     options : AssessOptions, optional. Reads ``flipper_tolerance`` (None: the paper's plain
         increments; a number: the exact first-contact angle), ``clearance_spacing`` (G's underside
-        samples) and ``weights`` (of O). The physics fields do not apply.
+        samples), ``weights`` (of O) and ``overlay_roll`` (a roll added to the start). The other
+        physics fields do not apply.
     keep_contacts : keep every state's contact points (at most `MAX_CONTACTS`).
 
     Returns
