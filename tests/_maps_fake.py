@@ -48,7 +48,10 @@ def fake_assess_many(terrain, robot, states, *, method, options=None, workers=No
     for i in range(robot.n_flippers):
         b.flipper_angles[:, i] = np.where(ok, 0.1 * i, np.nan)
     b.valid[:] = ok
-    b.reason = ["" if o else (REASON_OFF if not ins else REASON_NAN) for o, ins in zip(ok, inside)]
+    tipped = ok & (vals["A"] > 1.0)  # as the pipeline names them
+    b.status = ["tipped_over" if t else ("rest" if o else "invalid") for o, t in zip(ok, tipped)]
+    b.reason = ["tipped over: A > 1" if t else ("" if o else (REASON_OFF if not ins else REASON_NAN))
+                for o, t, ins in zip(ok, tipped, inside)]
     return b
 
 

@@ -109,16 +109,19 @@ def test_invalid_and_unstable_arcs_rank_last(talos, fake):
     h[steep] = 2.0 * (y[steep] - 0.3)  # 63 deg on the left: A > 1 there
     fan = candidate_arcs(Terrain(h, t.resolution, t.origin), talos, -1.0, 0.0, 0.0, arcs=5, length=2.0,
                          curvature=(-1, 1), step=0.1)
-    assert fan.any_invalid.tolist() == [True, True, False, False, False]
-    assert fan.any_unstable.tolist() == [False, False, False, True, True] and fan.max("A")[4] > 1
-    assert np.isinf(fan.score[0]) and np.isinf(fan.score[1])
+    # a state whose robot tips is not traversable: invalid, with its reason (its A stays for the picture)
+    assert fan.any_invalid.tolist() == [True, True, False, True, True]
+    assert fan.any_unstable.tolist() == [False, False, False, True, True] and fan.A[4].max() > 1
+    assert all(r.startswith("tipped over") for r, a in zip(fan.reasons[4], fan.A[4]) if a > 1)
+    assert np.isinf(fan.score[[0, 1, 3, 4]]).all()
     order = fan.order.tolist()
-    assert order[0] == 2 and set(order[1:3]) == {3, 4} and set(order[3:]) == {0, 1}
+    assert order[0] == 2 and set(order[1:3]) == {0, 1} and set(order[3:]) == {3, 4}
     d = fan.to_dict()
     json.dumps(d, allow_nan=False)  # strict JSON: NaN and inf became null
     worst = d["arcs"][-1]
     assert worst["any_invalid"] and worst["score"] is None
-    assert worst["invalid_reasons"] == [_maps_fake.REASON_NAN]
+    assert worst["invalid_reasons"] == ["tipped over: A > 1"]
+    assert d["arcs"][1]["invalid_reasons"] == [_maps_fake.REASON_NAN]  # the hole's arcs
     assert [a["rank"] for a in d["arcs"]] == [1, 2, 3, 4, 5] and d["best"] == 2
 
 

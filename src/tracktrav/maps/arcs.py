@@ -149,8 +149,8 @@ class ArcFan:
 
     @property
     def any_unstable(self) -> np.ndarray:
-        """(n,) bool: some valid state of the arc is unstable (A > 1)."""
-        return (self.valid & (np.nan_to_num(self.A, nan=0.0) > 1.0)).any(axis=1)
+        """(n,) bool: the robot tips at some state of the arc (A > 1; such a state is also invalid)."""
+        return (np.nan_to_num(self.A, nan=0.0) > 1.0).any(axis=1)
 
     @property
     def score(self) -> np.ndarray:
@@ -280,10 +280,11 @@ def candidate_arcs(terrain: Terrain, robot: RobotModel, x, y, yaw, *, arcs=9, le
 
     n, m = states.shape[:2]
     batch = _batch.run_batch(terrain, robot, states.reshape(-1, 3), method=method, options=options, workers=workers)
-    ok = np.asarray(batch.valid, bool).reshape(n, m)
+    has = np.asarray(batch.valid, bool).reshape(n, m)  # a stable state with values (any status)
+    ok = has & np.array([s == "rest" for s in batch.status], dtype=bool).reshape(n, m)  # traversable
 
     def grid(values):
-        return np.where(ok, np.asarray(values, dtype=float).reshape(n, m), np.nan)
+        return np.where(has, np.asarray(values, dtype=float).reshape(n, m), np.nan)
 
     G, O, A = grid(batch.G), grid(batch.O), grid(batch.A)  # noqa: E741
     reasons = [list(batch.reason[i * m:(i + 1) * m]) for i in range(n)]

@@ -55,10 +55,10 @@ def aggregate(layers: dict[str, np.ndarray], valid: np.ndarray, yaws: np.ndarray
     -------
     dict of ndarray (rows, cols):
         ``worst_G``, ``worst_O``, ``worst_A``, ``worst_C``: maximum over the valid yaws (NaN where
-        none is valid); ``best_C``: minimum combined cost over the valid yaws; ``best_yaw``:
+        none is valid: only a rest is valid); ``best_C``: minimum combined cost over the valid yaws; ``best_yaw``:
         radians, the yaw achieving it (the first on ties; NaN where no yaw is valid);
         ``valid_fraction``: fraction of the yaws that are valid; ``unstable_fraction``: fraction
-        of the yaws that are valid and unstable (A > 1).
+        of the yaws whose robot tips (A > 1, status ``tipped_over``).
     """
     out = {}
     any_valid = valid.any(axis=0)
@@ -72,7 +72,7 @@ def aggregate(layers: dict[str, np.ndarray], valid: np.ndarray, yaws: np.ndarray
     out["best_yaw"] = np.where(any_valid, yaws[best], np.nan)
     n_yaw = max(len(yaws), 1)
     out["valid_fraction"] = valid.sum(axis=0) / n_yaw
-    out["unstable_fraction"] = (valid & (np.nan_to_num(layers["A"], nan=0.0) > 1.0)).sum(axis=0) / n_yaw
+    out["unstable_fraction"] = (np.nan_to_num(layers["A"], nan=0.0) > 1.0).sum(axis=0) / n_yaw
     return out
 
 
@@ -306,10 +306,13 @@ def _store(batch, row_span, col_span, n_yaw, robot, layers, valid, reason_code, 
     """Copy one chunk's `BatchAssessment` (ordered row, column, yaw) into the (yaw, row, col) layers."""
     (a, b), (ca, cb) = row_span, col_span
     shape = (b - a, cb - ca, n_yaw)
-    ok = np.asarray(batch.valid, bool)
+    has = np.asarray(batch.valid, bool)  # a stable state with values (any status)
+    # traversable: at rest; a robot that tipped or did not come to rest keeps its values (its A shows
+    # why) but is not valid, and its reason names the status
+    ok = has & np.array([s == "rest" for s in batch.status], dtype=bool)
 
     def put(target, values):
-        values = np.where(ok, np.asarray(values, dtype=float), np.nan)
+        values = np.where(has, np.asarray(values, dtype=float), np.nan)
         target[:, a:b, ca:cb] = values.reshape(shape).transpose(2, 0, 1)
 
     for n in POSE_LAYERS + COST_LAYERS:
