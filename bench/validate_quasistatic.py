@@ -210,35 +210,25 @@ def main():
 
 WHY = """## Why they disagree where they do
 
-- **Planes** agree to 0.05 deg and 0.3 mm (MuJoCo's soft contacts sink about 0.1 mm; the
+- **Planes** agree to 0.05 deg and 0.3 mm (MuJoCo's soft contacts sink about 0.1-0.3 mm; the
   quasi-static pose touches exactly). This is the analytic oracle both pass.
+- **Both see the same ground**: MuJoCo's height-field triangles (`tracktrav.terrain.surface`), so
+  the surfaces no longer differ on rough ground (the previous solver read a bilinear DEM).
 - **Balanced on an edge (steps, stairs, tile borders).** With its centre of mass over a step edge
   or a nosing, physics tips over the edge and rolls the base off the prescribed (x, y) (the
-  `drift` columns: p95 about 2-4 cm); the quasi-static solver keeps the base at (x, y, yaw) by
-  construction, so the robot would have to slide over the edge to tip, and it rests on the nearest
-  constrained minimum instead. Re-running it at the pose physics drifted to (the "Drift" table)
-  removes most of the step and stairs differences (pitch p95: steps 1.9 -> 0.5 deg, stairs
-  5.7 -> 2.3 deg).
-- **NIST tiles.** The meshes are tiled 3 x 3 to make a DEM big enough for the robot; the tiles do
-  not match at their borders, which leaves cliffs of 0.3-0.8 m (stairs tiles: 0.23 m next to
-  1.03 m). Physics slides or rolls off them (roll up to 140 deg, drift up to 0.46 m, often not
-  converged); a quasi-static rest with the base pinned cannot fall. Most of the 95th percentile
-  of the whole suite is these states and the next item.
-- **Very rough ground (0.15-0.20 m at 0.1-0.2 m correlation).** The two methods do not see the same
-  surface: MuJoCo collides with its height field's triangles, the quasi-static solver with the
-  bilinear DEM of `Terrain.height_at`. At the middle of a cell they differ by
-  abs(h00 - h01 - h10 + h11) / 4: median 2 mm / p95 6 mm at 0.10 m roughness and 0.1 m correlation,
-  median 4 mm / p95 12 mm (max 22 mm) at 0.20 m. With 5 cm of chassis clearance, that moves which
-  bump carries the robot. The rest pose is also not unique there: several local minima of the
-  potential energy exist within a few degrees; physics reaches one by falling from the overlay
-  height with momentum, the quasi-static solver the one its descent from the best-fit plane
-  finds. The difference grows with roughness and shrinks with correlation length
-  (rough 0.20 m: median 5.5 / 3.0 / 1.0 deg at 0.1 / 0.2 / 0.4 m).
+  `drift` columns); the quasi-static solver keeps the base at (x, y, yaw) by construction, so the
+  robot would have to slide over the edge to tip, and it rests on the nearest constrained minimum
+  instead. Re-running it at the pose physics drifted to (the "Drift" table) removes part of it.
+- **NIST tiles.** The meshes are tiled 3 x 3; physics slides or rolls off their steps and cliffs
+  (roll past 90 deg on the stairs tiles, often not at rest); a rest with the base pinned cannot
+  fall. 28 % of their states are ambiguous (physics started three ways disagrees with itself).
+- **Very rough ground (0.15-0.20 m at 0.1-0.2 m correlation).** The rest is not unique: several
+  local minima of the potential energy lie a few degrees apart; physics reaches one by falling
+  with momentum, the solver the one its descent from the best-fit plane reaches (on the largest
+  stairs disagreement the physics pose is feasible for the solver and 2.3 J lower).
 - **Flippers** follow the pose discontinuously: a flipper that just misses a bump goes on to its
   limit (80 deg) where the other method's touches at 20 deg, hence the large flipper p95; A
   follows the support polygon, so its tail follows the flippers'.
-- **Physics not converged** (`max_steps` reached, mostly very rough ground and tile cliffs) is not
-  a rest state; the subset table shows the targets without those states.
 """
 
 
