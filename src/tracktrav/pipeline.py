@@ -154,11 +154,9 @@ def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOpti
 
 
 def _assess_physics(terrain, robot, x, y, yaw, options) -> Assessment:
-    from .physics import stable_state
-
     t0 = time.perf_counter()
-    return assessment_from_state(stable_state(terrain, robot, x, y, yaw, options), robot, options, "physics",
-                                 (x, y, yaw), t0)
+    return assessment_from_state(_stable_state(terrain, robot, x, y, yaw, "physics", options), robot, options,
+                                 "physics", (x, y, yaw), t0)
 
 
 def _physics_chunk(args):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,6 +22,9 @@ def json_ready(value):
         return [json_ready(v) for v in value]
     return value
 
+
+#: a roll or pitch past this (rad) is a robot that turned over, for both stabilisers.
+TIP_ANGLE = math.radians(75.0)
 
 #: what became of a prescribed state (`Assessment.status`); anything but "rest" is not traversable.
 STATUSES = {

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..result import StableState
+from ..result import TIP_ANGLE, StableState
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel
 from ..terrain.dem import Terrain
@@ -100,8 +100,6 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3}, stages=stages)
 
 
-#: a roll or pitch past this (rad) is a robot that turned over (the quasi-static solver's limit too).
-TIP_ANGLE = np.radians(75.0)
 #: a base this far (m) below the lowest known ground has fallen off the simulated patch.
 FALL_DEPTH = 0.3
 

@@ -43,7 +43,7 @@ N_FLOAT = 10
 OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER, OPT_ROLL0 = range(6)
 
 #: Per-thread buffers of `solve_state` (`new_workspace`); ``n_near`` holds the near sample and vertex
-#: counts and, in [2], a running count of QP activations (a diagnostic).
+#: counts.
 Workspace = namedtuple("Workspace", [
     "R", "dRr", "dRp", "T", "cq", "sq", "pb",  # pose
     "theta_ref", "trial", "dx", "grad", "grad_t", "hq", "active", "lam", "row",  # solve
@@ -68,7 +68,7 @@ def new_workspace(robot, vertex_capacity):
         np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64),
         np.empty(n), np.empty(n),
         np.empty(n_pts), np.empty(n_pts, np.int64), np.empty((vertex_capacity, 4)), np.empty(vertex_capacity),
-        np.empty(vertex_capacity, np.int64), np.zeros(3, np.int64),
+        np.empty(vertex_capacity, np.int64), np.zeros(2, np.int64),
         np.empty((n_pts + vertex_capacity + 2 * n, n)), np.empty(n_pts + vertex_capacity + 2 * n),
         np.empty(n_pts + vertex_capacity + 2 * n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
         np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
@@ -76,7 +76,7 @@ def new_workspace(robot, vertex_capacity):
 
 
 @numba.njit(cache=True, nogil=True)
-def _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hits):
+def _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits):
     """Centre of mass (3,) of the whole robot at its final configuration, and the contacts.
 
     Contacts: every sample, terrain vertex and flipper hull corner within `CONTACT_GAP` of the
@@ -167,7 +167,7 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     n = 3 + robot.coupling.shape[1]
     theta = np.empty(n)
     status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta,
-                                      np.zeros(robot.coupling.shape[1]), opts[OPT_ROLL0])
+                                      opts[OPT_ROLL0])
     if status == LEFT_TERRAIN:
         return S_LEFT_TERRAIN, iters, 0, 0
     lift = lift_out(robot, grid, x, y, yaw, nv, ws, theta)
@@ -195,7 +195,7 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
         if by_vertex:
             vertex_hits[k, 0], vertex_hits[k, 1], vertex_hits[k, 2], vertex_hits[k, 3] = (
                 ws.vertex[0], ws.vertex[1], ws.vertex[2], 1.0)
-    com, nc = _contacts_and_com(robot, grid, x, y, yaw, nv, theta, ws, out_flip, vertex_hits)
+    com, nc = _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits)
     # costs
     R, T, pb = ws.R, ws.T, ws.pb
     under, under_pts, under_root, pivots, cq, sq = ws.under, robot.under_pts, robot.under_root, robot.bogie_pivot, \

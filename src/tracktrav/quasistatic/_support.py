@@ -25,6 +25,7 @@ import math
 import numba
 import numpy as np
 
+from ..result import TIP_ANGLE
 from ..terrain.surface import surface_height_gradient
 from ..transforms import _rpy_from_plane, rotation_rpy_kernel
 from ._qp import solve_qp
@@ -42,8 +43,6 @@ STEP_TOL = 1e-6
 NEWTON_TOL = 1e-4
 #: the trust region: mu starts at (weight / MU_START_STEP), stays within weight / [MU_MAX_STEP, MU_MIN_STEP].
 MU_START_STEP, MU_MAX_STEP, MU_MIN_STEP = 0.1, 10.0, 1e-9
-#: a roll or pitch beyond this (rad) means the robot turned over: the solve stops.
-TIP_ANGLE = math.radians(75.0)
 
 #: status codes of `support_solve`
 REST, LEFT_TERRAIN, TIPPED, NOT_CONVERGED = 0, 1, 2, 3
@@ -427,7 +426,7 @@ def _step_size(scale, rho_b, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
-def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start, roll0):
+def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, roll0):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
     Parameters
@@ -438,7 +437,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start, r
     max_iter : cap on QP steps.
     ws : Workspace (`tracktrav.quasistatic._kernel.new_workspace`).
     theta : ndarray (3 + ns,), receives the pose.
-    s_start : ndarray (ns,), the bogie variables to start from.
     roll0 : rad added to the start's roll (0: level with the best-fit plane).
 
     Returns
@@ -458,8 +456,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start, r
     # start: level with the best-fit plane under the robot, bogies at zero, lowered to touch
     for a in range(n):
         theta[a] = 0.0
-    for k in range(ns):
-        theta[3 + k] = s_start[k]
     theta[1], theta[2] = initial_orientation(robot, grid, x, y, yaw, robot.base_radius)
     theta[1] += roll0
     set_frame(theta, x, y, yaw, coupling, frame)
@@ -513,8 +509,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta, s_start, r
         hq[1] = hq[2] = mu * robot.scale ** 2
         for k in range(ns):
             hq[3 + k] = mu * robot.rho_b ** 2
-        status, k_act, n_act = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
-        ws.n_near[2] += n_act
+        status, k_act, _ = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
         same_support = k_act == n_prev and n_warm == k_act
         for u in range(k_act):
             same_support = same_support and row_id[ws.active[u]] == ws.prev_ids[u]

@@ -18,7 +18,7 @@ from .._checks import check_state, check_states, usable_states
 from ..costs.orientation import check_weights
 from ..errors import InputError
 from ..options import AssessOptions
-from ..result import StableState
+from ..result import TIP_ANGLE, StableState
 from ..robot.compiled import CompiledRobot, compile_robot
 from ..robot.geometry import body_poses
 from ..robot.model import RobotModel
@@ -26,7 +26,6 @@ from ..terrain.dem import Terrain
 from ..terrain.surface import FOOTPRINT_OFF_MAP, FOOTPRINT_REASONS, FOOTPRINT_UNKNOWN, grid_of
 from ..transforms import matrix_from_rpy
 from . import _kernel as K
-from ._support import TIP_ANGLE
 
 METHOD = "quasistatic"
 #: cap on the support solve's QP steps (past it: status "not_converged").

@@ -58,7 +58,7 @@ RobotArrays = namedtuple("RobotArrays", [
     "flip_root",        # (nf,) root of each flipper's parent
     "flip_offset",      # (nf, 3) pivot in the parent's root frame, m
     "flip_dir",         # (nf,) +1 forward, -1 backward (mounted turned by pi about z)
-    "flip_start", "flip_lo", "flip_hi", "flip_inc",  # (nf,) rad
+    "flip_start", "flip_hi", "flip_inc",  # (nf,) rad: start angle, upper limit, Algorithm 2's increment
     "flip_verts",       # (V, 3) corners of the flipper's hull in the flipper frame, m (of the MuJoCo hull)
     "flip_vidx",        # (nf + 1,) flipper k owns flip_verts[flip_vidx[k]:flip_vidx[k + 1]]
     "flip_pivot_corners",  # (nf,) how many of them (the first) lie on the pivot wheel
@@ -96,10 +96,6 @@ class CompiledRobot:
     n_bogie_vars: int
     n_flippers: int
     clearance_spacing: float
-
-    @property
-    def n_bodies(self) -> int:
-        return 1 + self.n_bogies + self.n_flippers
 
 
 def _lin(lo: float, hi: float, spacing: float) -> np.ndarray:
@@ -304,6 +300,7 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
     under, under_names = underside_samples(robot, spacing=clearance_spacing)
     under_root = np.array([root_of[n] for n in under_names], np.int64)
 
+    base_radius = _base_radius(robot)
     on_bogie = roots_all >= 0
     rho_b = float(np.linalg.norm(pts_all[on_bogie], axis=1).max()) if on_bogie.any() else 0.0
     rho = float(np.linalg.norm(pts_all[~on_bogie], axis=1).max()) if (~on_bogie).any() else 0.0
@@ -320,7 +317,6 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         prim_center=np.ascontiguousarray(np.vstack(prim_center)), prim_half=np.ascontiguousarray(np.vstack(prim_half)),
         prim_edges=np.asarray(edges, dtype=float).reshape(-1, 3), prim_eidx=np.asarray(eidx, np.int64),
         flip_root=fl_root, flip_offset=np.ascontiguousarray(fl_offset), flip_dir=fl_dir, flip_start=fl_start,
-        flip_lo=np.array([f.limits[0] for f in robot.flippers], dtype=float),
         flip_hi=np.array([f.limits[1] for f in robot.flippers], dtype=float),
         flip_inc=np.array([f.increment for f in robot.flippers], dtype=float),
         flip_verts=np.ascontiguousarray(np.vstack(verts)) if nf else np.zeros((0, 3)),
@@ -330,8 +326,8 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         flip_half_width=np.array([f.width / 2 for f in robot.flippers], dtype=float),
         flip_com=np.ascontiguousarray(fl_com),
         under_pts=np.ascontiguousarray(under), under_root=under_root,
-        scale=max(0.5 * robot.reach, 0.05), rho=rho, rho_b=rho_b, base_radius=_base_radius(robot),
-        reach=float(robot.reach), pose_radius=max(_base_radius(robot), float(np.hypot(pts_base[:, 0], pts_base[:, 1]).max()) + 0.05),
+        scale=max(0.5 * robot.reach, 0.05), rho=rho, rho_b=rho_b, base_radius=base_radius,
+        reach=float(robot.reach), pose_radius=max(base_radius, float(np.hypot(pts_base[:, 0], pts_base[:, 1]).max()) + 0.05),
     )
     return CompiledRobot(robot=robot, arrays=arrays, n_bogies=nb, n_bogie_vars=coupling.shape[1], n_flippers=nf,
                          clearance_spacing=float(clearance_spacing))
