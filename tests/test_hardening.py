@@ -214,6 +214,28 @@ def _alive(pid):
         return fh.read().split(")")[-1].split()[0] != "Z"
 
 
+def _children(pid) -> list[int]:
+    """Pids of the direct children of ``pid``."""
+    return [int(p) for p in subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()]
+
+
+def _wait_for_workers(job, n=2, timeout=120.0) -> list[int]:
+    """The children of the running ``job`` once it has at least ``n`` (or what it has at the timeout)."""
+    deadline, workers = time.time() + timeout, []
+    while len(workers) < n and time.time() < deadline and job.poll() is None:
+        time.sleep(0.2)
+        workers = _children(job.pid)
+    return workers
+
+
+def _all_end(pids, timeout=10.0) -> bool:
+    """Whether every process in ``pids`` has ended within ``timeout`` seconds."""
+    deadline = time.time() + timeout
+    while any(_alive(p) for p in pids) and time.time() < deadline:
+        time.sleep(0.1)
+    return not any(_alive(p) for p in pids)
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc")
 @pytest.mark.parametrize("kind, sig", [("fork", signal.SIGKILL), pytest.param("spawn", signal.SIGKILL, marks=pytest.mark.slow),
                                        ("fork", signal.SIGTERM)])
@@ -226,10 +248,7 @@ def test_workers_die_with_their_parent(tmp_path, kind, sig):
         assert pids and all(_alive(p) for p in pids)
         parent.send_signal(sig)
         parent.wait(10)
-        deadline = time.time() + 10
-        while any(_alive(p) for p in pids) and time.time() < deadline:
-            time.sleep(0.1)
-        assert not any(_alive(p) for p in pids)
+        assert _all_end(pids)
     finally:
         parent.kill()
         parent.wait()
@@ -549,15 +568,11 @@ def test_killing_learn_ends_its_workers_and_frees_the_folder(tmp_path, sig):
         while not list((out / "data").glob("chunk-*.csv")) and time.time() < deadline and learn.poll() is None:
             time.sleep(0.2)
         assert learn.poll() is None, learn.stderr.read()
-        workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(learn.pid)], capture_output=True,
-                                                  text=True).stdout.split()]
+        workers = _children(learn.pid)
         assert len(workers) >= 2 and (out / ".lock").read_text() == str(learn.pid)
         learn.send_signal(sig)
         assert learn.wait(30) == (143 if sig == signal.SIGTERM else -signal.SIGKILL)
-        deadline = time.time() + 10
-        while any(_alive(p) for p in workers) and time.time() < deadline:
-            time.sleep(0.1)
-        assert not any(_alive(p) for p in workers)
+        assert _all_end(workers)
         # SIGTERM cleans up; after kill -9 the lock names a dead process and the next run takes it over
         assert (out / ".lock").exists() == (sig == signal.SIGKILL)
         assert not list((out / "data").glob(".chunk-*.tmp")) or sig == signal.SIGKILL
@@ -577,19 +592,12 @@ def test_killing_a_physics_map_ends_its_workers(tmp_path, sig):
     job = subprocess.Popen(cmd, env={**os.environ, "PYTHONPATH": SRC}, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     try:
-        deadline, workers = time.time() + 120, []
-        while len(workers) < 2 and time.time() < deadline and job.poll() is None:
-            time.sleep(0.2)
-            workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(job.pid)], capture_output=True,
-                                                      text=True).stdout.split()]
+        workers = _wait_for_workers(job)
         assert job.poll() is None and len(workers) >= 2
         time.sleep(1.0)  # the workers are busy with states now
         job.send_signal(sig)
         job.wait(30)
-        deadline = time.time() + 10
-        while any(_alive(p) for p in workers) and time.time() < deadline:
-            time.sleep(0.1)
-        assert not any(_alive(p) for p in workers)
+        assert _all_end(workers)
         assert not (tmp_path / "m.npz").exists()  # no half-written map
     finally:
         job.kill()
@@ -639,19 +647,12 @@ def test_a_library_batch_s_workers_die_with_their_parent():
     job = subprocess.Popen([sys.executable, "-c", LIBRARY_BATCH], env={**os.environ, "PYTHONPATH": SRC},
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline, workers = time.time() + 120, []
-        while len(workers) < 2 and time.time() < deadline and job.poll() is None:
-            time.sleep(0.2)
-            workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(job.pid)], capture_output=True,
-                                                      text=True).stdout.split()]
+        workers = _wait_for_workers(job)
         assert job.poll() is None and len(workers) >= 2
         time.sleep(1.0)
         job.kill()
         job.wait(30)
-        deadline = time.time() + 10
-        while any(_alive(p) for p in workers) and time.time() < deadline:
-            time.sleep(0.1)
-        assert not any(_alive(p) for p in workers)
+        assert _all_end(workers)
     finally:
         job.kill()
         job.wait()
