@@ -240,7 +240,10 @@ def _phase1(T, m, ncol, basis):
 def held_by(robot, ws, theta, com, nc, mu, stride=1):
     """Phase-1 LP of the module docstring over the first ``nc`` contacts of ``ws.lp``, with every
     ``stride``-th edge of the pyramid (2: the 4 edges downhill, level and back, a smaller pyramid
-    inside the 8-edge one: what it holds, the 8-edge one holds too).
+    inside the 8-edge one: what it holds, the 8-edge one holds too). ``stride`` 0: vertical forces
+    only, at the contacts whose cone holds one (normal within atan(mu) of the vertical: the vertical
+    is n - tan(alpha) t1, inside the 4-edge pyramid exactly then), a smaller set still, and a quarter
+    of the columns: what it holds, every pyramid holds.
 
     Returns (least residual, residual force N, residual moment N m): the smallest wrench (L1 in
     units of the weight and of weight x scale) that the pin would still have to supply.
@@ -284,9 +287,14 @@ def held_by(robot, ws, theta, com, nc, mu, stride=1):
             l0, l1, l2 = pts[t, 0] - o0, pts[t, 1] - o1, pts[t, 2] - o2
             v0, v1, v2 = ay1 * l2 - ay2 * l1, ay2 * l0 - ay0 * l2, ay0 * l1 - ay1 * l0
         mu_t = mu * factor[t]
-        for e in range(0, EDGES, stride):
-            cp, sp = mu_t * _EDGE_COS[e], mu_t * _EDGE_SIN[e]
-            g0, g1, g2 = n0 + cp * t0 + sp * b0, n1 + cp * t1 + sp * b1, n2 + cp * t2 + sp * b2
+        if stride == 0 and n2 * math.sqrt(1.0 + mu_t * mu_t) < 1.0:
+            continue  # its cone does not hold a vertical force
+        for e in range(0, EDGES, stride if stride > 0 else EDGES):  # stride 0: one column
+            if stride == 0:
+                g0, g1, g2 = 0.0, 0.0, 1.0
+            else:
+                cp, sp = mu_t * _EDGE_COS[e], mu_t * _EDGE_SIN[e]
+                g0, g1, g2 = n0 + cp * t0 + sp * b0, n1 + cp * t1 + sp * b1, n2 + cp * t2 + sp * b2
             T[0, ncol], T[1, ncol], T[2, ncol] = g0, g1, g2
             T[3, ncol] = (r1 * g2 - r2 * g1) / L
             T[4, ncol] = (r2 * g0 - r0 * g2) / L
@@ -348,10 +356,11 @@ def equilibrium(robot, ws, theta, nv, mu):
     """
     com = start_com(robot, ws)
     nc = support_contacts(robot, ws, nv)
-    if nc > 0:  # the support with 4-edge pyramids: enough for most rests, at half the columns
-        res, force, moment = held_by(robot, ws, theta, com, nc, mu, 2)
-        if res <= EQ_TOL:
-            return True, False, 0.0, 0.0
+    if nc > 0:  # the support with vertical forces, then with 4-edge pyramids: enough for most rests
+        for stride in (0, 2):
+            res, force, moment = held_by(robot, ws, theta, com, nc, mu, stride)
+            if res <= EQ_TOL:
+                return True, False, 0.0, 0.0
     nc = all_contacts(robot, ws, nv)
     res, force, moment = held_by(robot, ws, theta, com, nc, mu)
     if res <= EQ_TOL:
