@@ -221,7 +221,15 @@ def targets_20(rows) -> dict:
     both = [r for r in clear if r["qs_status"] == "rest" and r["phys_status"] == "rest" and r.get("valid")]
     ang = [r["abs_droll_deg"] for r in both] + [r["abs_dpitch_deg"] for r in both]
     limits = plane_limits(rows)
+    # option (b): a state that slides gets the physics answer from the quasi-static pose
+    handed = [r["handed_status"] if r["qs_status"] == "slides" and r["handed_status"] else r["qs_status"] for r in clear]
+    b_rest = [r for r, h in zip(clear, handed) if h == "rest"]
     return {
+        "handed_qs_rest_physics_rest": float(np.mean([r["phys_status"] == "rest" for r in b_rest])) if b_rest
+        else float("nan"),
+        "handed_physics_rest_qs_rest": float(np.mean([h == "rest" for r, h in zip(clear, handed)
+                                                      if r["phys_status"] == "rest"])) if ph_rest else float("nan"),
+        "n_handed_rest": len(b_rest),
         "n_unambiguous": len(clear), "n_all": len(rows),
         "qs_rest_physics_rest": float(np.mean([r["phys_status"] == "rest" for r in qs_rest])) if qs_rest else float("nan"),
         "physics_rest_qs_rest": float(np.mean([r["qs_status"] == "rest" for r in ph_rest])) if ph_rest else float("nan"),
@@ -260,9 +268,13 @@ def main():
     if args.markdown_only:
         out = Path(args.out)
         with open(out.with_suffix(".csv"), newline="") as fh:
-            rows = [_typed(r) for r in csv.DictReader(fh)]
-        write_markdown(out.with_suffix(".md"), json.loads(out.with_suffix(".json").read_text()),
-                       [r for r in rows if r["valid"]])
+            rows = [_typed(r) for r in csv.DictReader(fh, restval="")]
+        for r in rows:  # _typed turns empty fields to "" and keeps the statuses as strings
+            r["handed_status"] = r.get("handed_status") or ""
+        summary = json.loads(out.with_suffix(".json").read_text())
+        summary["issue20"] = targets_20(rows)  # measures added since the physics ran are computed from its rows
+        out.with_suffix(".json").write_text(json.dumps(summary, indent=1))
+        write_markdown(out.with_suffix(".md"), summary, [r for r in rows if r["valid"]])
         return
     robots = {"talos": RobotModel.load(args.robot), "talos_mast": RobotModel.load(MAST)}
     rows = []
@@ -411,6 +423,13 @@ WHY = """## Why they disagree where they do
   says when the contacts cannot hold it there (`slides`, or `tipped_over` when no friction would
   do); it does not follow the motion, so a physics rest reached after sliding (`rest_moved`) is
   not a rest at the prescribed state for either method.
+- **Where they disagree, the quasi-static rest is the physics scene's own equilibrium**
+  (`docs/quasistatic-disagreements.md`, `python bench/validate_disagreements.py`): started at the
+  quasi-static pose instead of dropped, MuJoCo rests there (within 5 cm and 5 deg) in most of the
+  states where the quasi-static solver says rest and the dropped physics does not, and in most
+  of those it says slide; the dropped robot reaches another rest with the momentum of its fall.
+  Following the motion (option (a), measured there as a prototype) does worse than handing over
+  (option (b)).
 - **Both see the same ground**: MuJoCo's height-field triangles (`tracktrav.terrain.surface`), so
   the surfaces no longer differ on rough ground (the previous solver read a bilinear DEM).
 - **Balanced on an edge (steps, stairs, tile borders).** With its centre of mass over a step edge
@@ -451,6 +470,10 @@ def targets_table(t) -> list[str]:
         f"(of {t['n_qs_rest']}) | {ok('a', t['qs_rest_physics_rest'], lambda v: v >= T['qs_rest_physics_rest'])} |",
         f"| called rest by physics that quasi-static also rests | >= 95 % | {100 * t['physics_rest_qs_rest']:.1f} % "
         f"(of {t['n_physics_rest']}) | {ok('b', t['physics_rest_qs_rest'], lambda v: v >= T['physics_rest_qs_rest'])} |",
+        f"| the same with option (b) (`slides=\"physics\"`) | >= 99 % | {100 * t['handed_qs_rest_physics_rest']:.1f} % "
+        f"(of {t['n_handed_rest']}) | {ok('a', t['handed_qs_rest_physics_rest'], lambda v: v >= T['qs_rest_physics_rest'])} |",
+        f"| the same with option (b) | >= 95 % | {100 * t['handed_physics_rest_qs_rest']:.1f} % "
+        f"(of {t['n_physics_rest']}) | {ok('b', t['handed_physics_rest_qs_rest'], lambda v: v >= T['physics_rest_qs_rest'])} |",
         f"| planes: largest slope called rest, worst difference | <= 1 deg | {t['plane_limit_deg']:.1f} deg | "
         f"{ok('c', t['plane_limit_deg'], lambda v: v <= T['plane_limit_deg'])} |",
         f"| both rest: roll/pitch median | <= 0.1 deg | {t['both_rest_median_deg']:.3f} deg (n = {t['n_both_rest']}) | "
