@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 
 from tracktrav import AssessOptions, InputError, RobotModel
-from tracktrav._checks import check_method, check_options, check_robot, check_terrain, weights_for
+from tracktrav._checks import check_method
+from tracktrav.options import check_options, weights_for
+from tracktrav.robot.model import check_robot
+from tracktrav.terrain.dem import check_terrain
 from tracktrav.robot import CostWeights
 from tracktrav.terrain import generators
 
@@ -61,3 +64,20 @@ def test_option_weights_are_checked_as_the_cost_checks_them(weights, message):
 def test_option_weights_are_kept_as_floats():
     options = AssessOptions(weights=[1, 2, 3])
     assert options.weights == (1.0, 2.0, 3.0) and hash(options)  # a tuple: the frozen options stay hashable
+
+
+def test_checks_imports_no_tracktrav_module_above_it():
+    """`_checks.py` sits at the bottom: the type checks live beside their types, so it imports none of them."""
+    import ast
+    from pathlib import Path
+
+    import tracktrav._checks as checks
+
+    tree = ast.parse(Path(checks.__file__).read_text(encoding="utf-8"))
+    internal = set()
+    for node in ast.walk(tree):  # lazy imports inside functions included
+        if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").startswith("tracktrav")):
+            internal.add((node.module or "").removeprefix("tracktrav.") or ",".join(a.name for a in node.names))
+        elif isinstance(node, ast.Import):
+            internal.update(a.name.removeprefix("tracktrav.") for a in node.names if a.name.startswith("tracktrav"))
+    assert internal <= {"errors"}, f"_checks.py imports {sorted(internal - {'errors'})} from tracktrav"

@@ -453,7 +453,7 @@ def test_tall_cells_are_the_faces_taller_than_the_step_limit_dilated_by_the_inne
 
 def test_least_rates_on_planes_never_exceed_the_solvers(talos, mast):
     # the geometric bound is exact on a plane: every heading's rate is at least it
-    from tracktrav._checks import weights_for
+    from tracktrav.options import weights_for
     from tracktrav.options import AssessOptions
     from tracktrav.plan import geometry
 

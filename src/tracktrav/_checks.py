@@ -50,36 +50,10 @@ def check_method(method) -> str:
     return method
 
 
-def check_terrain(terrain, name: str = "terrain"):
-    """Return ``terrain`` if it is a `tracktrav.Terrain`, else raise `InputError` naming its type."""
-    from .terrain.dem import Terrain  # (here, not above: terrain/ imports this module)
-
-    if not isinstance(terrain, Terrain):
-        raise InputError(f"{name} must be a tracktrav Terrain, got {type(terrain).__name__}")
-    return terrain
 
 
-def check_robot(robot):
-    """Return ``robot`` if it is a `tracktrav.RobotModel`, else raise `InputError` naming its type."""
-    from .robot.model import RobotModel
-
-    if not isinstance(robot, RobotModel):
-        raise InputError(f"robot must be a tracktrav RobotModel, got {type(robot).__name__}")
-    return robot
 
 
-def check_options(options):
-    """``options`` as `AssessOptions`: None gives the defaults, a dict its fields (unknown keys
-    refused by name); anything else raises `InputError`."""
-    from .options import AssessOptions
-
-    if options is None:
-        return AssessOptions()
-    if isinstance(options, dict):
-        return AssessOptions.from_mapping(options)
-    if not isinstance(options, AssessOptions):
-        raise InputError(f"options must be an AssessOptions or a dict of its fields, got {type(options).__name__}")
-    return options
 
 
 def check_weights(weights) -> tuple[float, float, float]:
@@ -107,16 +81,8 @@ def check_weights(weights) -> tuple[float, float, float]:
     return values
 
 
-def friction_for(robot, options) -> float:
-    """The Coulomb coefficient of one call: ``options.friction`` when set, else the robot's own
-    (`tracktrav.robot.RobotModel.friction`); both were checked where they were made."""
-    return float(options.friction if options.friction is not None else robot.friction)
 
 
-def weights_for(robot, options) -> tuple[float, float, float]:
-    """The weights (o_r, o_p, o_y) of O for one call: ``options.weights`` when set, else the robot's
-    ``cost_weights`` (both checked by `check_weights`)."""
-    return check_weights(options.weights if options.weights is not None else robot.cost_weights)
 
 
 #: |yaw| beyond this (rad) holds no angle any more (its float spacing exceeds a degree): refused.

@@ -14,16 +14,15 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from ._typing import ArrayLike
-from ._checks import (check_method, check_options, check_robot, check_state, check_states, check_terrain,
-                      usable_states, weights_for)
+from ._checks import check_method, check_state, check_states, usable_states
 from ._procs import die_with_parent
 from .costs import angle_stability, ground_clearance, orientation_cost
 from .errors import TracktravError
-from .options import AssessOptions
+from .options import AssessOptions, check_options, weights_for
 from .progress import ProgressBar
 from .result import BATCH_FIELDS, Assessment, BatchAssessment, StableState
-from .robot.model import RobotModel
-from .terrain.dem import Terrain
+from .robot.model import RobotModel, check_robot
+from .terrain.dem import Terrain, check_terrain
 
 def _check_inputs(terrain, robot, method, options) -> AssessOptions:
     check_terrain(terrain)

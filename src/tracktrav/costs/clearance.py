@@ -24,7 +24,8 @@ import numba
 import numpy as np
 
 from .._typing import ArrayLike
-from .._checks import check_positive, check_terrain
+from .._checks import check_positive
+from ..terrain.dem import check_terrain
 from ..errors import InputError
 from ._checks import check_finite_points3, check_points3
 from .surface_distance import CELLS, directed_hausdorff_surface, directed_hausdorff_two_pass

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import check_memory, check_terrain
+from .._checks import check_memory
 from ..errors import InputError
 from ..maps.costmap import COST_LAYERS, REASON_NO_FIT, REASON_VALID, CostMap, layer_names
 from ..maps.grid import check_count, yaw_headings
 from ..maps.scoring import check_cost_scales
-from ..terrain.dem import Terrain
+from ..terrain.dem import Terrain, check_terrain
 from ..transforms import wrap_angle
 from .predict import _in_range
 from .model import MobilityModel

@@ -25,8 +25,8 @@ import numba
 import numpy as np
 from numba import prange
 
-from .._checks import check_positive, check_terrain
-from ..terrain.dem import Terrain
+from .._checks import check_positive
+from ..terrain.dem import Terrain, check_terrain
 from ..terrain.features import add_plane_moments
 from ..terrain.surface import surface_height
 from ..transforms import wrap_angle

@@ -25,12 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._typing import ArrayLike, Triple
-from .._checks import (check_finite_float, check_memory, check_method, check_options, check_positive, check_robot,
-                       check_terrain)
+from .._checks import check_finite_float, check_memory, check_method, check_positive
 from ..errors import InputError
-from ..options import AssessOptions
-from ..robot.model import RobotModel
-from ..terrain.dem import Terrain
+from ..options import AssessOptions, check_options
+from ..robot.model import RobotModel, check_robot
+from ..terrain.dem import Terrain, check_terrain
 from . import _batch
 from .grid import check_count, margin_cells
 from .scoring import CostScales, check_cost_scales, combined_cost

@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._typing import ArrayLike, PathLike, Triple
-from .._checks import check_memory, check_method, check_options, check_robot, check_terrain
+from .._checks import check_memory, check_method
 from ..errors import InputError
-from ..options import AssessOptions
+from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
-from ..robot.model import RobotModel
-from ..terrain.dem import Terrain
+from ..robot.model import RobotModel, check_robot
+from ..terrain.dem import Terrain, check_terrain
 from . import _batch
 from .checkpoint import Checkpoint, run_fingerprint
 from .grid import check_count, check_known_ground, map_grid, yaw_headings

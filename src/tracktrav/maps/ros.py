@@ -27,9 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import check_terrain
 from ..errors import InputError
-from ..terrain.dem import Terrain
+from ..terrain.dem import Terrain, check_terrain
 from .scoring import combined_cost
 
 OCCUPANCY_LAYERS = ("worst_C", "best_C", "worst_G", "worst_O", "worst_A")

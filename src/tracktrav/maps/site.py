@@ -30,11 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import check_method, check_options, check_robot
+from .._checks import check_method
 from ..errors import InputError, require
-from ..options import AssessOptions
+from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
-from ..robot.model import RobotModel
+from ..robot.model import RobotModel, check_robot
 from . import _batch
 from .checkpoint import robot_digest
 from .costmap import REASON_NO_FIT, REASON_VALID, _store, layer_names

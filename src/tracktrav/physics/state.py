@@ -8,8 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .._checks import friction_for
-from ..options import AssessOptions
+from ..options import AssessOptions, friction_for
 from ..result import TIP_ANGLE, Pose, StableState
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel

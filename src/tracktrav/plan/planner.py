@@ -12,12 +12,11 @@ import time
 
 import numpy as np
 
-from .._checks import (check_finite_float, check_method, check_options, check_robot, check_terrain,
-                       weights_for)
+from .._checks import check_finite_float, check_method
 from ..errors import InputError
-from ..options import AssessOptions
-from ..robot.model import RobotModel
-from ..terrain.dem import Terrain
+from ..options import AssessOptions, check_options, weights_for
+from ..robot.model import RobotModel, check_robot
+from ..terrain.dem import Terrain, check_terrain
 from .evaluate import StateEvaluator
 from . import geometry
 from .continuity import smallest_wheel

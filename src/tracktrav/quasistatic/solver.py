@@ -15,15 +15,14 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .._checks import (check_options, check_robot, check_state, check_states, check_terrain, friction_for,
-                       usable_states, weights_for)
+from .._checks import check_state, check_states, usable_states
 from ..errors import InputError
-from ..options import AssessOptions
+from ..options import AssessOptions, check_options, friction_for, weights_for
 from ..result import TIP_ANGLE, StableState
 from ..robot.compiled import CompiledRobot, compile_robot
 from ..robot.geometry import body_poses
-from ..robot.model import RobotModel
-from ..terrain.dem import Terrain
+from ..robot.model import RobotModel, check_robot
+from ..terrain.dem import Terrain, check_terrain
 from ..terrain.surface import FOOTPRINT_OFF_MAP, FOOTPRINT_REASONS, FOOTPRINT_UNKNOWN, grid_of
 from ..transforms import matrix_from_rpy
 from . import _kernel as K

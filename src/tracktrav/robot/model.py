@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from .._typing import PathLike
+from ..errors import InputError
 
 Vec3 = tuple[float, float, float]
 
@@ -206,3 +207,9 @@ class RobotModel:
         for f in self.flippers:
             corners.append(np.hypot(abs(f.pivot[0]) + f.length + f.radius_tip, abs(f.pivot[1]) + f.width / 2))
         return float(max(corners))
+
+def check_robot(robot):
+    """Return ``robot`` if it is a `tracktrav.RobotModel`, else raise `InputError` naming its type."""
+    if not isinstance(robot, RobotModel):
+        raise InputError(f"robot must be a tracktrav RobotModel, got {type(robot).__name__}")
+    return robot

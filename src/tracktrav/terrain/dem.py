@@ -224,3 +224,9 @@ class Terrain:
         from .io import save_terrain
 
         save_terrain(self, path)
+
+def check_terrain(terrain, name: str = "terrain"):
+    """Return ``terrain`` if it is a `tracktrav.Terrain`, else raise `InputError` naming its type."""
+    if not isinstance(terrain, Terrain):
+        raise InputError(f"{name} must be a tracktrav Terrain, got {type(terrain).__name__}")
+    return terrain

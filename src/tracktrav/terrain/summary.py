@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import check_positive, check_terrain
-from .dem import Terrain
+from .._checks import check_positive
+from .dem import Terrain, check_terrain
 from .features import patch_features
 
 
