@@ -52,15 +52,15 @@ def null_batch(terrain, robot, states, *, method, options, workers):
 
 
 def overhead(cells, yaws, repeats, robot, options):
-    from tracktrav.maps import _batch
+    from tracktrav.maps import costmap
 
     terrain = terrain_for(cells, robot, options)
-    real = _batch.run_batch
-    _batch.run_batch = null_batch
+    real = costmap.assess_many
+    costmap.assess_many = null_batch  # the map's one call of the pipeline
     try:
         runs = [timed_map(terrain, robot, yaws, "quasistatic")[0] for _ in range(repeats)]
     finally:
-        _batch.run_batch = real
+        costmap.assess_many = real
     n = cells * cells * yaws
     print(f"maps layer alone (null stabiliser), {cells} x {cells} x {yaws} = {n} states: runs "
           f"{', '.join(f'{s:.2f}' for s in runs)} s; median {statistics.median(runs):.2f} s")

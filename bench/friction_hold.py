@@ -21,6 +21,8 @@ import os
 import platform
 import shlex
 import sys
+from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -95,10 +97,24 @@ def _subsample(cases, n, seed=7):
     return out
 
 
+@contextmanager
+def contact_settings(**changes):
+    """Compile the scenes inside the block with `BASELINE_CONTACT` plus ``changes``, whatever the
+    contact mode: `physics.scene.get_scene` asks `contact_for` for its settings, so this stands in
+    for it (the scene cache keys on the settings, so scenes of different settings never mix)."""
+    settings = replace(physics_scene.BASELINE_CONTACT, **changes)
+    real = physics_scene.contact_for
+    physics_scene.contact_for = lambda mode, friction: settings
+    try:
+        yield settings
+    finally:
+        physics_scene.contact_for = real
+
+
 def measure(cases, robot, changes, oracle):
     """Rows (one per valid state) of the physics result with ``changes`` to the contact settings."""
     rows = []
-    with physics_scene.contact_settings(**changes):
+    with contact_settings(**changes):
         for family, label, terrain, states in cases:
             p = assess_many(terrain, robot, states, method="physics", workers=1)
             nan = np.full(len(states), np.nan)  # a batch of invalid states only has no timings
@@ -125,7 +141,7 @@ def step_cost(robot, changes, n_states, repeats=3):
     rng = np.random.default_rng(1)
     states = np.column_stack([rng.uniform(-4, 4, (n_states, 2)), rng.uniform(-np.pi, np.pi, n_states)])
     runs = []
-    with physics_scene.contact_settings(**changes):
+    with contact_settings(**changes):
         for _ in range(repeats):
             p = assess_many(terrain, robot, states, method="physics", workers=1)
             ms, steps = np.asarray(p.timings["stabilize"], dtype=float)[p.valid], p.steps[p.valid]
@@ -140,7 +156,7 @@ def issue_case(robot, changes):
     y 0, yaw 20 deg) at the default step cap and at 10 x it: (converged, steps, dyaw deg) each."""
     terrain = generators.stairs(4.0, 0.05, count=5, start=0.3)
     out = {}
-    with physics_scene.contact_settings(**changes):
+    with contact_settings(**changes):
         for cap in (600, 6000):
             a = assess(terrain, robot, 0.35, 0.0, np.radians(20.0), method="physics", options={"max_steps": cap})
             out[cap] = (bool(a.converged), int(a.steps), float(np.degrees(a.dyaw)), float(np.degrees(a.pitch)))

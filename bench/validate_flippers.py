@@ -157,7 +157,7 @@ def main():
             h = patch.heights_local
             scene = get_scene(robot, h.shape[0], terrain.resolution, float(h.max()) + 4 * GRAZE, options.timestep,
                               options.friction)
-            xl, yl, zl = patch.frame.to_local([x, y, z])
+            xl, yl, zl = np.array([x, y, z]) - patch.frame.offset
             reset_robot(scene, robot, xl, yl, zl, roll, pitch, yaw, batch.bogie_angles[i])
             tol = float(scene.model.opt.ccd_tolerance + 2 * 2.0 ** -24 * (scene.z_scale + robot.reach))
             scene.load_patch(h)

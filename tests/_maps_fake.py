@@ -56,9 +56,9 @@ def fake_assess_many(terrain, robot, states, *, method, options=None, workers=No
 
 
 def install(monkeypatch, calls=None, fail_after=None):
-    """Route the maps layer's batches to `fake_assess_many`; optionally raise KeyboardInterrupt
-    on call number ``fail_after`` (0-based) to simulate Ctrl-C."""
-    from tracktrav.maps import _batch
+    """Route the maps layer's batches (its modules' `assess_many`) to `fake_assess_many`;
+    optionally raise KeyboardInterrupt on call number ``fail_after`` (0-based) to simulate Ctrl-C."""
+    from tracktrav.maps import arcs, costmap, site
 
     counter = {"n": 0}
 
@@ -69,4 +69,5 @@ def install(monkeypatch, calls=None, fail_after=None):
         return fake_assess_many(terrain, robot, states, method=method, options=options, workers=workers,
                                 calls=calls)
 
-    monkeypatch.setattr(_batch, "run_batch", run)
+    for module in (arcs, costmap, site):
+        monkeypatch.setattr(module, "assess_many", run)

@@ -10,6 +10,7 @@ cap there) is a chaotic outcome that flips with the BLAS kernel, so it lives in 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -78,10 +79,11 @@ def test_large_frictions_use_elliptic_cones_where_pyramids_go_soft():
     assert a.converged and a.z == pytest.approx(0.07, abs=1.5e-3)
 
 
-def test_contact_settings_block_restores_the_modes():
-    with physics_scene.contact_settings(impratio=7.0) as inside:
-        assert physics_scene.contact_for("noslip", 3.0) == inside and inside.impratio == 7.0
-    assert physics_scene.contact_for("noslip", 3.0) == physics_scene.CONTACT_MODES["noslip"]
+def test_a_scene_compiles_the_contact_settings_it_is_given():
+    # other settings than the modes' (bench/friction_hold.py's candidates) go in through `Scene`'s `contact`
+    contact = replace(physics_scene.BASELINE_CONTACT, impratio=7.0, noslip_iterations=4)
+    opt = physics_scene.Scene(RobotModel.load("talos"), 31, 0.05, 1.0, 0.015, 3.0, contact).model.opt
+    assert (opt.cone, opt.impratio, opt.noslip_iterations) == (mujoco.mjtCone.mjCONE_ELLIPTIC, 7.0, 4)
 
 
 def test_unknown_contact_mode_is_a_one_line_error(talos):

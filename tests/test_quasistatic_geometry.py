@@ -63,7 +63,7 @@ class Placed:
         self.scene = get_scene(robot, h.shape[0], terrain.resolution, float(h.max()) + 4 * GRAZE, options.timestep,
                                options.friction)
         self.scene.load_patch(h)
-        x, y, z = self.patch.frame.to_local([state.x, state.y, state.z])
+        x, y, z = np.array([state.x, state.y, state.z]) - self.patch.frame.offset
         reset_robot(self.scene, robot, x, y, z, state.roll, state.pitch, state.yaw, state.bogie_angles)
 
     def raise_by(self, dz: float) -> None:

@@ -30,7 +30,7 @@ from ..errors import InputError
 from ..options import AssessOptions, check_options
 from ..robot.model import RobotModel, check_robot
 from ..terrain.dem import Terrain, check_terrain
-from . import _batch
+from ..pipeline import assess_many  # (it imports a stabiliser only when one is called)
 from .grid import check_count, margin_cells
 from .scoring import CostScales, check_cost_scales, combined_cost
 
@@ -277,7 +277,7 @@ def candidate_arcs(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw:
     _check_inside(terrain, robot, options, start, states, curvatures, s)
 
     n, m = states.shape[:2]
-    batch = _batch.run_batch(terrain, robot, states.reshape(-1, 3), method=method, options=options, workers=workers)
+    batch = assess_many(terrain, robot, states.reshape(-1, 3), method=method, options=options, workers=workers)
     has = np.asarray(batch.valid, bool).reshape(n, m)  # a stable state with values (any status)
     ok = has & np.array([s == "rest" for s in batch.status], dtype=bool).reshape(n, m)  # traversable
 

@@ -21,7 +21,7 @@ from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
 from ..robot.model import RobotModel, check_robot
 from ..terrain.dem import Terrain, check_terrain
-from . import _batch
+from ..pipeline import assess_many  # (it imports a stabiliser only when one is called)
 from .checkpoint import Checkpoint, run_fingerprint
 from .grid import check_count, check_known_ground, map_grid, yaw_headings
 from .scoring import CostScales, check_cost_scales, combined_cost
@@ -315,7 +315,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
     with ProgressBar(total, f"{method} map (states)", bool(progress) and total > 0) as bar:
         for a, b in chunks:
             states = grid.states(a, b, yaw_list)
-            batch = _batch.run_batch(terrain, robot, states, method=method, options=options, workers=workers)
+            batch = assess_many(terrain, robot, states, method=method, options=options, workers=workers)
             _store(batch, (a, b), (c0, c1 + 1), n_yaw, robot, layers, valid, reason_code, reasons, reason_index)
             done[a:b] = True
             if checkpoint is not None:

@@ -35,7 +35,7 @@ from ..errors import InputError, require
 from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
 from ..robot.model import RobotModel, check_robot
-from . import _batch
+from ..pipeline import assess_many  # (it imports a stabiliser only when one is called)
 from .checkpoint import robot_digest
 from .costmap import REASON_NO_FIT, REASON_VALID, _store, layer_names
 from .grid import MapGrid, check_count, map_grid, yaw_headings
@@ -111,7 +111,7 @@ def solve_tile(task: TileTask, source, tile: Tile) -> dict:
         read_s = t1 - t0
         states = tile_states(task.grid, tile, task.yaws)
         n_states = len(states)
-        batch = _batch.run_batch(terrain, task.robot, states, method=task.method, options=task.options,
+        batch = assess_many(terrain, task.robot, states, method=task.method, options=task.options,
                                  workers=task.workers)
         _store(batch, (fr0 - r0, fr1 - r0), (fc0 - c0, fc1 - c0), n_yaw, task.robot, layers, valid, reason_code,
                reasons, {r: i for i, r in enumerate(reasons)})

@@ -11,8 +11,7 @@ map's extent and elevation; `PatchFrame` converts back to world coordinates.
 
 from __future__ import annotations
 
-from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -108,33 +107,16 @@ CONTACT_MODES = {
 # normal (the robot sinks 1.3 mm at mu 5, 5 mm at mu 8) and at the paper's mu = 50 it falls
 # through the ground, so larger frictions use the elliptic mode.
 PYRAMIDAL_MAX_FRICTION = 3.0
-_OVERRIDE: ContactSettings | None = None
 
 
 def contact_for(mode: str, friction: float) -> ContactSettings:
     """The contact settings of a scene in contact ``mode`` with Coulomb coefficient ``friction``."""
-    if _OVERRIDE is not None:
-        return _OVERRIDE
     if mode not in CONTACT_MODES:
         raise InputError(f"unknown contact mode {mode!r}; expected one of {', '.join(CONTACT_MODES)}")
     settings = CONTACT_MODES[mode]
     if settings.cone == "pyramidal" and friction > PYRAMIDAL_MAX_FRICTION:
         return CONTACT_MODES["elliptic"]
     return settings
-
-
-@contextmanager
-def contact_settings(**changes):
-    """Compile the scenes inside the block with `BASELINE_CONTACT` plus ``changes``, whatever the
-    mode (for measuring alternatives, bench/friction_hold.py); the scene cache keys on the
-    settings, so scenes of different settings are never mixed up."""
-    global _OVERRIDE
-    before = _OVERRIDE
-    _OVERRIDE = replace(BASELINE_CONTACT, **changes)
-    try:
-        yield _OVERRIDE
-    finally:
-        _OVERRIDE = before
 
 
 @dataclass(frozen=True)
@@ -145,9 +127,6 @@ class PatchFrame:
 
     def to_world(self, points) -> np.ndarray:
         return np.asarray(points, dtype=float) + self.offset
-
-    def to_local(self, points) -> np.ndarray:
-        return np.asarray(points, dtype=float) - self.offset
 
 
 def patch_half_size(robot: RobotModel, margin: float) -> float:

@@ -308,7 +308,7 @@ def potential(robot, theta, R, dRr, dRp, cq, sq, grad, pb):
 
 
 @numba.njit(cache=True, nogil=True)
-def initial_orientation(robot, grid, x, y, yaw, reach):
+def initial_orientation(grid, x, y, yaw, reach):
     """(roll, pitch) of the least-squares plane of the known cells within ``reach`` of (x, y)."""
     heights = grid.heights
     rows, cols = heights.shape
@@ -341,7 +341,7 @@ def start_pose(robot, grid, x, y, yaw, roll0, theta):
     robot (plus ``roll0`` rad of roll), bogies at zero."""
     for a in range(theta.shape[0]):
         theta[a] = 0.0
-    theta[1], theta[2] = initial_orientation(robot, grid, x, y, yaw, robot.base_radius)
+    theta[1], theta[2] = initial_orientation(grid, x, y, yaw, robot.base_radius)
     theta[1] += roll0
 
 
