@@ -201,10 +201,6 @@ class SiteMap:
         """(tile rows, tile columns) int: times each tile was written."""
         return np.asarray(self.group["tiles_done"][...])
 
-    @property
-    def complete(self) -> bool:
-        return bool((self.tiles_done > 0).all())
-
     def _span(self, span, n, what):
         if span is None:
             return 0, n

@@ -115,10 +115,3 @@ def cost_to_go(lattice: Lattice, passable: np.ndarray, rate: np.ndarray, goal_ij
     straight = lattice.spacing * np.hypot(ii - goal_ij[0], jj - goal_ij[1]) * float(rate[passable].min(initial=1.0))
     return np.where(np.isfinite(d), np.maximum(d, straight), np.inf)
 
-
-def distance_to_goal(lattice: Lattice, free: np.ndarray, goal_ij: tuple[int, int]) -> np.ndarray:
-    """(rows, cols) admissible distance to the goal node, metres (inf where the goal cannot be reached).
-
-    See the module docstring.
-    """
-    return cost_to_go(lattice, free, np.ones(free.shape), goal_ij)

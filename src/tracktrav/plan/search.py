@@ -66,7 +66,7 @@ class SearchResult:
     ----------
     found : bool. reason : why not ("" when found).
     edges : [(node, move index)] from the start to the goal: the move taken out of each node.
-    goal_node : the node reached (-1 if none). cost : the path's cost.
+    cost : the path's cost.
     expanded : ndarray (E,) of expanded node ids. pushes : nodes put on the open list.
     seconds : wall time of the search (the stabiliser's share is in the evaluator).
     """
@@ -74,7 +74,6 @@ class SearchResult:
     found: bool
     reason: str
     edges: list
-    goal_node: int
     cost: float
     expanded: np.ndarray
     pushes: int
@@ -189,7 +188,7 @@ def astar(lattice: Lattice, evaluator: StateEvaluator, fan_list: list[Fan], star
             while parent[node] >= 0:
                 edges.append((int(parent[node]), int(via[node])))
                 node = int(parent[node])
-            return SearchResult(True, "", edges[::-1], int(s), float(g[s]), np.array(expanded, np.int64), pushes,
+            return SearchResult(True, "", edges[::-1], float(g[s]), np.array(expanded, np.int64), pushes,
                                 time.perf_counter() - t0)
         expanded.append(s)
         fan = fan_list[k]
@@ -212,5 +211,5 @@ def astar(lattice: Lattice, evaluator: StateEvaluator, fan_list: list[Fan], star
         reason = f"search stopped after {evaluator.evaluated} evaluated states (the limit is {max_states})"
     else:
         reason = "every state reachable from the start was explored without reaching the goal"
-    return SearchResult(False, reason, [], -1, float("inf"), np.array(expanded, np.int64), pushes,
+    return SearchResult(False, reason, [], float("inf"), np.array(expanded, np.int64), pushes,
                         time.perf_counter() - t0)

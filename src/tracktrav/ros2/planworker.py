@@ -118,7 +118,6 @@ class PlanWorkers:
         self._lock = threading.Lock()
         self.current = _Worker(self._ctx, robot_spec)
         self.spare = _Worker(self._ctx, robot_spec)
-        self.cancelled = 0
 
     def _replace_current(self) -> None:
         with self._lock:
@@ -140,7 +139,6 @@ class PlanWorkers:
             if w.conn.poll(0.01):
                 return w.conn.recv()
             if cancel.is_set():
-                self.cancelled += 1
                 self._replace_current()
                 return None
             if not w.proc.is_alive():

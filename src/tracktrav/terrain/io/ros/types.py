@@ -16,10 +16,8 @@ from ....errors import require
 
 MSG_FOLDER = Path(__file__).with_name("msgs")
 GRIDMAP = "grid_map_msgs/msg/GridMap"
-GRIDMAP_INFO = "grid_map_msgs/msg/GridMapInfo"
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
-ROS_VERSIONS = (1, 2)
 
 
 def gridmap_definitions(ros: int) -> dict[str, str]:
