@@ -127,13 +127,12 @@ def register(app: typer.Typer) -> None:
         if not pictures:
             return
         from ..viz.convergence import convergence_png
-        from ..viz.gallery import GalleryEntry, write_gallery
+        from ..viz.gallery import write_gallery
         from ..viz.render import stages_png
 
         output.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
-        paths, used = write_gallery([GalleryEntry(n, t, a) for n, t, a in entries], model, output, backend=backend,
-                                    progress=True)
+        paths, used = write_gallery(entries, model, output, backend=backend, progress=True)
         if method == "physics":
             name, terrain, a = next(e for e in entries if e[0].startswith("stairs"))
             paths.append(stages_png(terrain, model, a, output / "stairs_stages.png", backend=backend).path)

@@ -82,8 +82,22 @@ def aggregate(layers: dict[str, np.ndarray], valid: np.ndarray, yaws: np.ndarray
     return out
 
 
+class YawLayers:
+    """The yaw count and the layer names of a map, for a class with ``yaws`` (n_yaw,) rad and
+    ``flipper_names``: `CostMap`, and the site map on disk (`maps.store.SiteMap`)."""
+
+    @property
+    def n_yaw(self) -> int:
+        return len(self.yaws)
+
+    @property
+    def layer_names(self) -> tuple[str, ...]:
+        """The per-yaw float layers, in order."""
+        return layer_names(self.flipper_names)
+
+
 @dataclass(frozen=True, eq=False)
-class CostMap:
+class CostMap(YawLayers):
     """Layers over (yaw, row, col) sharing one geometry, and their summaries over yaw.
 
     Map cell (r, c) has its centre at world ``(origin[0] + c * resolution, origin[1] + r * resolution)``
@@ -141,15 +155,6 @@ class CostMap:
     def shape(self) -> tuple[int, int]:
         """(rows, cols) of the map."""
         return tuple(self.fits.shape)
-
-    @property
-    def n_yaw(self) -> int:
-        return len(self.yaws)
-
-    @property
-    def layer_names(self) -> tuple[str, ...]:
-        """The per-yaw float layers, in order."""
-        return layer_names(self.flipper_names)
 
     def xy_grid(self) -> tuple[np.ndarray, np.ndarray]:
         """World (x, y) of every map cell centre, each (rows, cols), metres."""

@@ -21,25 +21,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
-from ..terrain.dem import Terrain, grid_bounds, grid_size
+from ..terrain.dem import GridExtent, Terrain
 from .checkpoint import terrain_digest
 
 
 @dataclass(frozen=True)
-class DemGeometry:
+class DemGeometry(GridExtent):
     """Shape, resolution and origin of a DEM, with the `Terrain` properties `map_grid` reads."""
 
     shape: tuple[int, int]
     resolution: float
     origin: tuple[float, float]
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        return grid_bounds(self.shape, self.origin, self.resolution)
-
-    @property
-    def size(self) -> tuple[float, float]:
-        return grid_size(self.shape, self.origin, self.resolution)
 
 
 def window_terrain(heights: np.ndarray, geometry: DemGeometry, window) -> Terrain:

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._typing import PathLike
 from ..errors import InputError, require
-from .costmap import REASON_NO_FIT, REASON_VALID, CostMap, aggregate, layer_names
+from .costmap import REASON_NO_FIT, REASON_VALID, CostMap, YawLayers, aggregate
 from .scoring import CostScales
 
 FORMAT = "tracktrav-sitemap-1"
@@ -161,7 +161,7 @@ class SiteStore:
         done[a, b] = int(done[a, b]) + 1
 
 
-class SiteMap:
+class SiteMap(YawLayers):
     """A site map on disk, read lazily: `read` loads a window of cells as a `CostMap`.
 
     Attributes
@@ -187,14 +187,6 @@ class SiteMap:
         self.cost_scales = CostScales(*a["cost_scales"])
         self.tile = int(a["tile"])
         self.reasons = tuple(a["reasons"])
-
-    @property
-    def n_yaw(self) -> int:
-        return len(self.yaws)
-
-    @property
-    def layer_names(self) -> tuple[str, ...]:
-        return layer_names(self.flipper_names)
 
     @property
     def tiles_done(self) -> np.ndarray:

@@ -22,22 +22,27 @@ MAX_COORDINATE = 1e9  # m; UTM northings are < 1e7 m
 MIN_RESOLUTION, MAX_RESOLUTION = 1e-4, 1e4  # m per cell
 
 
-def grid_bounds(shape, origin, resolution: float) -> tuple[float, float, float, float]:
-    """(x_min, x_max, y_min, y_max) of the cell centres of a (rows, cols) grid whose cell [0, 0]
-    centre is ``origin`` (x, y), metres."""
-    rows, cols = shape
-    x0, y0 = origin
-    return (x0, x0 + (cols - 1) * resolution, y0, y0 + (rows - 1) * resolution)
+class GridExtent:
+    """The extent of a regular grid, for a class with ``shape`` (rows, cols), ``origin`` (x, y of
+    the centre of cell [0, 0], metres) and ``resolution`` (metres per cell): `Terrain`, and the
+    site maps' `DemGeometry` (a DEM's grid without its heights)."""
 
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) of the cell centres, metres."""
+        rows, cols = self.shape
+        x0, y0 = self.origin
+        return (x0, x0 + (cols - 1) * self.resolution, y0, y0 + (rows - 1) * self.resolution)
 
-def grid_size(shape, origin, resolution: float) -> tuple[float, float]:
-    """(size_x, size_y) spanned by the cell centres of the grid of `grid_bounds`, metres."""
-    x_min, x_max, y_min, y_max = grid_bounds(shape, origin, resolution)
-    return (x_max - x_min, y_max - y_min)
+    @property
+    def size(self) -> tuple[float, float]:
+        """(size_x, size_y) spanned by the cell centres, metres."""
+        x_min, x_max, y_min, y_max = self.bounds
+        return (x_max - x_min, y_max - y_min)
 
 
 @dataclass(frozen=True, eq=False)
-class Terrain:
+class Terrain(GridExtent):
     """A DEM on a regular grid.
 
     Parameters
@@ -100,16 +105,6 @@ class Terrain:
     def shape(self) -> tuple[int, int]:
         """(rows, cols) of the grid."""
         return self.heights.shape
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        """(x_min, x_max, y_min, y_max) of the cell centres, metres."""
-        return grid_bounds(self.shape, self.origin, self.resolution)
-
-    @property
-    def size(self) -> tuple[float, float]:
-        """(size_x, size_y) spanned by the cell centres, metres."""
-        return grid_size(self.shape, self.origin, self.resolution)
 
     @property
     def unknown_fraction(self) -> float:

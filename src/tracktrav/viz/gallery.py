@@ -4,7 +4,6 @@ sheet of all of them."""
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -12,15 +11,6 @@ import numpy as np
 from ..errors import InputError
 from ..progress import ProgressBar
 from .render import View, fonts, save_png, state_image
-
-
-@dataclass(frozen=True)
-class GalleryEntry:
-    """One picture of the gallery: a titled assessment on its terrain."""
-
-    title: str
-    terrain: object
-    assessment: object
 
 
 def slug(title: str) -> str:
@@ -32,6 +22,8 @@ def write_gallery(entries, robot, folder, *, view: View = View(), backend: str =
                   columns: int = 3, progress: bool = False) -> tuple[list[Path], str]:
     """Write ``<folder>/<slug of title>.png`` for each entry and ``<folder>/gallery.png`` with all of
     them at half size under their titles; returns the paths (the sheet last) and the backend used.
+
+    ``entries`` are (title, `Terrain`, `Assessment`) triples: a titled assessment on its terrain.
     ``progress`` shows a bar on stderr."""
     from PIL import Image, ImageDraw
 
@@ -42,11 +34,11 @@ def write_gallery(entries, robot, folder, *, view: View = View(), backend: str =
         raise InputError("the gallery needs at least one state")
     paths, thumbs, used = [], [], ""
     with ProgressBar(len(entries), "pictures", progress) as bar:
-        for entry in entries:
-            image, used, _ = state_image(entry.terrain, robot, entry.assessment, view=view, backend=backend)
-            paths.append(save_png(image, folder / f"{slug(entry.title)}.png"))
+        for title, terrain, assessment in entries:
+            image, used, _ = state_image(terrain, robot, assessment, view=view, backend=backend)
+            paths.append(save_png(image, folder / f"{slug(title)}.png"))
             thumb = Image.fromarray(image)
-            thumbs.append((entry.title, thumb.resize((thumb.width // 2, thumb.height // 2), Image.LANCZOS)))
+            thumbs.append((title, thumb.resize((thumb.width // 2, thumb.height // 2), Image.LANCZOS)))
             bar.update()
     size = 16
     _, bold = fonts(size)
