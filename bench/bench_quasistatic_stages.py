@@ -38,8 +38,10 @@ ONLY_SUPPORT, WITH_FLIPPERS, WITH_G, WITH_CONTACTS, WITH_EQUILIBRIUM = range(5)
 
 
 @numba.njit
-def _stages(robot, grid, states, ws, upto, counts, mu):
-    """The support solve and lift of every state, then the later stages up to ``upto`` on top."""
+def _stages(robot, grid, states, ws, upto, counts, mu, count=True):
+    """The support solve and lift of every state, then the later stages up to ``upto`` on top;
+    ``count`` False leaves out the equilibrium's counting (the second LP run only to count it),
+    so that the equilibrium stage is timed alone."""
     theta = ws.theta
     nf = robot.flip_start.shape[0]
     out_flip = np.zeros(nf)
@@ -72,47 +74,13 @@ def _stages(robot, grid, states, ws, upto, counts, mu):
             acc += a_cost
             if upto >= WITH_EQUILIBRIUM and a_cost <= 1.0 and status == 0:
                 held, _, force, _ = equilibrium(robot, ws, theta, nv, mu)
-                n_sup = support_contacts(robot, ws, nv)
-                res, _, _ = held_by(robot, ws, theta, start_com(robot, ws), n_sup, mu, 2)
-                counts[i, 4] = 1.0  # tested
-                counts[i, 5] = 1.0 if res > 1e-6 else 0.0  # needed the second LP
-                counts[i, 6] = 0.0 if held else 1.0  # slides
                 acc += force
-    return acc
-
-
-@numba.njit
-def _eq_only(robot, grid, states, ws, counts, mu):
-    """As `_stages` up to A, then the equilibrium test alone (no counting)."""
-    theta = ws.theta
-    nf = robot.flip_start.shape[0]
-    out_flip = np.zeros(nf)
-    hits = np.zeros((nf, 4))
-    acc = 0.0
-    for i in range(states.shape[0]):
-        x, y, yaw = states[i, 0], states[i, 1], states[i, 2]
-        code, slope = footprint_code(grid, x, y, robot.reach)
-        if code != 0:
-            continue
-        S.start_pose(robot, grid, x, y, yaw, 0.0, theta)
-        status, steps, nv = S.support_solve(robot, grid, x, y, yaw, slope, 60, ws, theta)
-        S.lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, K.CONTACT_GAP)
-        for k in range(nf):
-            flipper_frame(robot, k, ws.R, ws.T, ws.cq, ws.sq, ws.Af, ws.cf)
-            out_flip[k], _, _ = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex, ws.corner_at,
-                                              ws.corner_reach)
-        for j in range(robot.under_pts.shape[0]):
-            S.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
-            for r in range(3):
-                ws.under[j, r] = ws.T[r] + ws.R[r, 0] * ws.pb[0] + ws.R[r, 1] * ws.pb[1] + ws.R[r, 2] * ws.pb[2]
-        acc += K.directed_hausdorff_surface(ws.under, grid.heights, grid.origin_x, grid.origin_y, grid.resolution,
-                                            math.inf)
-        com, nc = K._contacts_and_com(robot, grid, nv, ws, out_flip, hits)
-        a_cost, _ = K.angle_stability_kernel(ws.cand, nc, com, ws.angles, ws.hull_index)
-        acc += a_cost
-        if a_cost <= 1.0 and status == 0:
-            held, _, force, _ = equilibrium(robot, ws, theta, nv, mu)
-            acc += force
+                if count:
+                    n_sup = support_contacts(robot, ws, nv)
+                    res, _, _ = held_by(robot, ws, theta, start_com(robot, ws), n_sup, mu, 2)
+                    counts[i, 4] = 1.0  # tested
+                    counts[i, 5] = 1.0 if res > 1e-6 else 0.0  # needed the second LP
+                    counts[i, 6] = 0.0 if held else 1.0  # slides
     return acc
 
 
@@ -158,13 +126,13 @@ def main():
     mu = float(opts[K.OPT_FRICTION])
     for upto in range(5):  # compile
         _stages(a, grid, states[:2], ws, upto, counts, mu)
-    _eq_only(a, grid, states[:2], ws, counts, mu)
+    _stages(a, grid, states[:2], ws, WITH_EQUILIBRIUM, counts, mu, False)
     _whole(a, grid, states[:2], opts, ws, *(o[:2] for o in outs))
 
     whole = _cpu_us(lambda: _whole(a, grid, states, opts, ws, *outs), n, args.repeats)
     cum = [_cpu_us(lambda u=u: _stages(a, grid, states, ws, u, counts, mu), n, args.repeats) for u in range(4)]
     # the equilibrium stage alone: its timed run leaves out the counting LP (run once, below)
-    cum_eq = _cpu_us(lambda: _eq_only(a, grid, states, ws, counts, mu), n, args.repeats)
+    cum_eq = _cpu_us(lambda: _stages(a, grid, states, ws, WITH_EQUILIBRIUM, counts, mu, False), n, args.repeats)
     _stages(a, grid, states, ws, WITH_EQUILIBRIUM, counts, mu)
     print(f"talos, {terrain.shape[0]} x {terrain.shape[1]} cells at {terrain.resolution} m, {n} random states; "
           f"pose-solve samples {a.pts.shape[0]}, G's underside samples {a.under_pts.shape[0]}, "

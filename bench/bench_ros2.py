@@ -87,6 +87,16 @@ def counter(client, name, key):
     return int(diag_values(client, name).get(key, 0))
 
 
+def measured(client, publisher, msg, stamp, topic, status, key, timeout):
+    """Publish ``msg`` (stamped ``stamp``) and wait for the output on ``topic`` that carries the stamp:
+    (seconds end to end, that output, the values of diagnostics ``status`` once its ``key`` counts it)."""
+    n = client.count(topic)
+    done = counter(client, status, key)
+    publisher.publish(msg)
+    sec, out = latency(client, topic, n, stamp, timeout)
+    return sec, out, diag_values(client, status, key, done)
+
+
 def prefetch_moves(d, domain, args):
     """A second node with `prefetch`: the ring around the window is solved while it idles, then 1 m moves."""
     params = H.write_params(d / "prefetch.yaml", {"robot": "talos", "window_size": 8.0, "resolution": 0.1,
@@ -179,11 +189,8 @@ def main() -> int:
             shifted = pts.copy()
             shifted[:, 2] += 0.001 * k
             stamp = client.stamp()
-            n = client.count("/tracktrav/costmap")
-            done = counter(client, "tracktrav: cost map", "updates")
-            client.pub_points.publish(H.pointcloud2(shifted, "map", stamp))
-            sec, _ = latency(client, "/tracktrav/costmap", n, stamp, 300)
-            v = diag_values(client, "tracktrav: cost map", "updates", done)
+            sec, _, v = measured(client, client.pub_points, H.pointcloud2(shifted, "map", stamp), stamp,
+                                 "/tracktrav/costmap", "tracktrav: cost map", "updates", 300)
             full.append(sec)
             print(f"cloud {k}: {len(pts)} points -> full map in {sec:.3f} s end to end (in the node: merge "
                   f"{v.get('merge_seconds')} s, {v.get('states_solved')} states solved in {v.get('solve_seconds')} s, "
@@ -194,11 +201,8 @@ def main() -> int:
         for k in range(2 * args.repeats):
             x = 1.0 if k % 2 == 0 else 0.0
             stamp = client.stamp()
-            n = client.count("/tracktrav/costmap")
-            done = counter(client, "tracktrav: cost map", "updates")
-            client.pub_pose.publish(client.pose(x, 0.0, 0.0, stamp=stamp))
-            sec, _ = latency(client, "/tracktrav/costmap", n, stamp, 120)
-            v = diag_values(client, "tracktrav: cost map", "updates", done)
+            sec, _, v = measured(client, client.pub_pose, client.pose(x, 0.0, 0.0, stamp=stamp), stamp,
+                                 "/tracktrav/costmap", "tracktrav: cost map", "updates", 120)
             moves.append(sec)
             print(f"move to x={x:g}: map in {sec:.3f} s ({v.get('cells_entered')} cells entered, "
                   f"{v.get('states_solved')} states in {v.get('solve_seconds')} s, update {v.get('update_seconds')} s, "
@@ -210,11 +214,8 @@ def main() -> int:
         plans = []
         for k, (gx, gy) in enumerate([(10.0, 0.0), (0.0, 10.0), (7.07, 7.07), (10.0, 0.0)][:max(1, args.repeats)]):
             goal = client.pose(gx, gy, 0.0)
-            n = client.count("/tracktrav/plan")
-            done = counter(client, "tracktrav: planner", "plans")
-            client.pub_goal.publish(goal)
-            sec, msg = latency(client, "/tracktrav/plan", n, goal.header.stamp, 300)
-            v = diag_values(client, "tracktrav: planner", "plans", done)
+            sec, msg, v = measured(client, client.pub_goal, goal, goal.header.stamp, "/tracktrav/plan",
+                                   "tracktrav: planner", "plans", 300)
             plans.append(sec)
             print(f"goal ({gx:g}, {gy:g}): Path of {len(msg.poses)} poses in {sec:.3f} s end to end "
                   f"({v.get('states_evaluated')} states evaluated; {v.get('plan_seconds')} s in the node, of which "
