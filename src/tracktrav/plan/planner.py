@@ -146,77 +146,21 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
     """
     timings = {}
     t0 = time.perf_counter()
-    check_terrain(terrain)
-    check_robot(robot)
-    check_method(method)
-    options = check_options(options)
-    w = check_weights(weights)
-    start = _check_point(start, "start", True)
-    goal = _check_point(goal, "goal", False)
-    heuristic_weight = check_finite_float(heuristic_weight, "heuristic_weight")
-    if heuristic_weight < 1.0:
-        raise InputError(f"heuristic_weight must be >= 1 (1: cheapest path), got {heuristic_weight:g}")
-    if isinstance(max_states, bool) or not isinstance(max_states, (int, np.integer)) or max_states < 1:
-        raise InputError(f"max_states must be a whole number >= 1, got {max_states!r}")
-    if not isinstance(smooth, (bool, np.bool_)):
-        raise InputError(f"smooth must be True or False, got {smooth!r}")
-    a_limit = check_finite_float(a_limit, "a_limit")
-    if not 0 < a_limit <= 1:
-        raise InputError(f"a_limit must lie in (0, 1] (1: the robot tips over), got {a_limit:g}")
-    _check_on_map(terrain, start, "start")
-    _check_on_map(terrain, goal, "goal")
-    if cells is None:
-        cells = max(1, int(round(DEFAULT_SPACING / terrain.resolution)))
-    spacing = cells * terrain.resolution if isinstance(cells, (int, np.integer)) else float("nan")
-    step = DEFAULT_STEP_SPACINGS * spacing if step is None else step
-    sample_step = DEFAULT_SAMPLE_STEP if sample_step is None else sample_step
-    if isinstance(headings, (int, np.integer)) and not isinstance(headings, bool) and headings >= 4:
-        arc_turns = turns_in_headings(ARC_TURNS_DEG, headings) if arc_turns is None else arc_turns
-        spin_turns = turns_in_headings(SPIN_TURNS_DEG, headings) if spin_turns is None else spin_turns
-    lattice = build_lattice(terrain, start, cells=cells, n_yaw=headings, step=step, sample_step=sample_step,
-                            arc_turns=arc_turns, spin_turns=spin_turns, reverse=reverse)
+    options, w, start, goal, heuristic_weight, a_limit = _check_arguments(
+        terrain, robot, method, options, weights, start, goal, heuristic_weight, max_states, smooth, a_limit)
+    lattice, step, sample_step, arc_turns, spin_turns = _lattice(terrain, start, cells, headings, step, sample_step,
+                                                                 arc_turns, spin_turns, reverse)
     timings["lattice"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
-    free = free_nodes(terrain, lattice, robot.reach)
-    margin = robot.reach + math.sqrt(2.0) * terrain.resolution
-    i0, j0 = lattice.nearest(start[0], start[1])
-    _where_free(terrain, robot, "start", start, bool(free[i0, j0]), margin)
-    gi, gj = lattice.nearest(goal[0], goal[1])
-    if not lattice.inside(gi, gj):
-        raise InputError(f"goal (x={goal[0]:.3f}, y={goal[1]:.3f}) is off the lattice of the map")
-    _where_free(terrain, robot, "goal", goal, bool(free[gi, gj]), margin)
-    tall = geometry.tall_cells(terrain, robot)
-    tall_reason = (f"a face taller than the robot's step limit ({geometry.step_limit(robot):.2f} m) lies within "
-                   f"{geometry.inner_radius(robot):.2f} m of the base")
-    _not_tall(terrain, "start", start, tall, tall_reason)
-    _not_tall(terrain, "goal", np.array([*lattice.xy(gi, gj), 0.0]), tall, tall_reason)
-    passable = free & ~node_values(terrain, lattice, tall)
-    rates = node_rates(terrain, lattice, geometry.rate_bounds(terrain, robot, w, weights_for(robot, options)))
-    h = cost_to_go(lattice, passable, rates, (gi, gj))
+    ends, passable, tall, tall_reason, h = _passable_and_heuristic(terrain, robot, lattice, start, goal, w, options)
+    (i0, j0), (gi, gj) = ends
     timings["heuristic"] = time.perf_counter() - t1
 
     t2 = time.perf_counter()
     evaluator = StateEvaluator(terrain, robot, method, options, w, lattice.first, lattice.yaw0, headings, workers,
                                a_limit, tall, tall_reason)
-    row = int(evaluator.rows(start[None])[0])
-    if not evaluator.ok[row]:
-        raise InputError(f"start (x={start[0]:.3f}, y={start[1]:.3f}, yaw={math.degrees(start[2]):.1f} deg) is not a "
-                         f"traversable rest: {evaluator.status[row]}"
-                         f"{': ' + evaluator.reason[row] if evaluator.reason[row] else ''}")
-    gx, gy = lattice.xy(gi, gj)
-    goal_k = None if math.isnan(goal[2]) else lattice.nearest_heading(goal[2])
-    ks = np.arange(headings) if goal_k is None else np.array([goal_k])
-    goal_states = np.column_stack([np.full(len(ks), gx), np.full(len(ks), gy), lattice.heading(ks)])
-    goal_rows = evaluator.rows(goal_states)
-    if not evaluator.ok[goal_rows].any():
-        r = int(goal_rows[0])
-        what = (f"goal (x={gx:.3f}, y={gy:.3f}, yaw={math.degrees(goal_states[0, 2]):.1f} deg) is not a traversable "
-                f"rest: {evaluator.status[r]}{': ' + evaluator.reason[r] if evaluator.reason[r] else ''}")
-        if goal_k is None:
-            what = (f"goal (x={gx:.3f}, y={gy:.3f}) has no traversable rest at any of {headings} headings "
-                    f"(at {math.degrees(goal_states[0, 2]):.0f} deg: {evaluator.status[r]})")
-        raise InputError(what)
+    goal_k = _check_ends(evaluator, lattice, start, goal, (gi, gj), headings)
     timings["checks"] = time.perf_counter() - t2
 
     solver_before = evaluator.seconds
@@ -249,6 +193,96 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
     if log is not None:
         log(stats_line(path))
     return path
+
+
+def _lattice(terrain, start, cells, headings, step, sample_step, arc_turns, spin_turns, reverse):
+    """`plan`'s lattice, its defaults filled in: (lattice, step, sample_step, arc_turns, spin_turns)."""
+    if cells is None:
+        cells = max(1, int(round(DEFAULT_SPACING / terrain.resolution)))
+    spacing = cells * terrain.resolution if isinstance(cells, (int, np.integer)) else float("nan")
+    step = DEFAULT_STEP_SPACINGS * spacing if step is None else step
+    sample_step = DEFAULT_SAMPLE_STEP if sample_step is None else sample_step
+    if isinstance(headings, (int, np.integer)) and not isinstance(headings, bool) and headings >= 4:
+        arc_turns = turns_in_headings(ARC_TURNS_DEG, headings) if arc_turns is None else arc_turns
+        spin_turns = turns_in_headings(SPIN_TURNS_DEG, headings) if spin_turns is None else spin_turns
+    lattice = build_lattice(terrain, start, cells=cells, n_yaw=headings, step=step, sample_step=sample_step,
+                            arc_turns=arc_turns, spin_turns=spin_turns, reverse=reverse)
+    return lattice, step, sample_step, arc_turns, spin_turns
+
+
+def _check_arguments(terrain, robot, method, options, weights, start, goal, heuristic_weight, max_states, smooth,
+                     a_limit):
+    """`plan`'s arguments checked before any work: (options, weights, start, goal, heuristic_weight,
+    a_limit) as `plan` uses them; `InputError` naming the first bad one."""
+    check_terrain(terrain)
+    check_robot(robot)
+    check_method(method)
+    options = check_options(options)
+    w = check_weights(weights)
+    start = _check_point(start, "start", True)
+    goal = _check_point(goal, "goal", False)
+    heuristic_weight = check_finite_float(heuristic_weight, "heuristic_weight")
+    if heuristic_weight < 1.0:
+        raise InputError(f"heuristic_weight must be >= 1 (1: cheapest path), got {heuristic_weight:g}")
+    if isinstance(max_states, bool) or not isinstance(max_states, (int, np.integer)) or max_states < 1:
+        raise InputError(f"max_states must be a whole number >= 1, got {max_states!r}")
+    if not isinstance(smooth, (bool, np.bool_)):
+        raise InputError(f"smooth must be True or False, got {smooth!r}")
+    a_limit = check_finite_float(a_limit, "a_limit")
+    if not 0 < a_limit <= 1:
+        raise InputError(f"a_limit must lie in (0, 1] (1: the robot tips over), got {a_limit:g}")
+    _check_on_map(terrain, start, "start")
+    _check_on_map(terrain, goal, "goal")
+    return options, w, start, goal, heuristic_weight, a_limit
+
+
+def _passable_and_heuristic(terrain, robot, lattice, start, goal, w, options):
+    """The lattice's passable nodes and the search's cost-to-go, after checking that the start and
+    goal nodes are free and not on a tall face.
+
+    Returns ((i0, j0) start node, (gi, gj) goal node), passable (rows, cols) bool, tall (DEM rows,
+    cols) bool with its reason, and h (rows, cols) cost-to-go."""
+    free = free_nodes(terrain, lattice, robot.reach)
+    margin = robot.reach + math.sqrt(2.0) * terrain.resolution
+    i0, j0 = lattice.nearest(start[0], start[1])
+    _where_free(terrain, robot, "start", start, bool(free[i0, j0]), margin)
+    gi, gj = lattice.nearest(goal[0], goal[1])
+    if not lattice.inside(gi, gj):
+        raise InputError(f"goal (x={goal[0]:.3f}, y={goal[1]:.3f}) is off the lattice of the map")
+    _where_free(terrain, robot, "goal", goal, bool(free[gi, gj]), margin)
+    tall = geometry.tall_cells(terrain, robot)
+    tall_reason = (f"a face taller than the robot's step limit ({geometry.step_limit(robot):.2f} m) lies within "
+                   f"{geometry.inner_radius(robot):.2f} m of the base")
+    _not_tall(terrain, "start", start, tall, tall_reason)
+    _not_tall(terrain, "goal", np.array([*lattice.xy(gi, gj), 0.0]), tall, tall_reason)
+    passable = free & ~node_values(terrain, lattice, tall)
+    rates = node_rates(terrain, lattice, geometry.rate_bounds(terrain, robot, w, weights_for(robot, options)))
+    h = cost_to_go(lattice, passable, rates, (gi, gj))
+    return ((i0, j0), (gi, gj)), passable, tall, tall_reason, h
+
+
+def _check_ends(evaluator, lattice, start, goal, goal_node, headings):
+    """Refuse a start that is not a traversable rest, or a goal with none at its heading (at any
+    heading when it has no yaw); returns the goal's heading index (None: any)."""
+    row = int(evaluator.rows(start[None])[0])
+    if not evaluator.ok[row]:
+        raise InputError(f"start (x={start[0]:.3f}, y={start[1]:.3f}, yaw={math.degrees(start[2]):.1f} deg) is not a "
+                         f"traversable rest: {evaluator.status[row]}"
+                         f"{': ' + evaluator.reason[row] if evaluator.reason[row] else ''}")
+    gx, gy = lattice.xy(*goal_node)
+    goal_k = None if math.isnan(goal[2]) else lattice.nearest_heading(goal[2])
+    ks = np.arange(headings) if goal_k is None else np.array([goal_k])
+    goal_states = np.column_stack([np.full(len(ks), gx), np.full(len(ks), gy), lattice.heading(ks)])
+    goal_rows = evaluator.rows(goal_states)
+    if not evaluator.ok[goal_rows].any():
+        r = int(goal_rows[0])
+        what = (f"goal (x={gx:.3f}, y={gy:.3f}, yaw={math.degrees(goal_states[0, 2]):.1f} deg) is not a traversable "
+                f"rest: {evaluator.status[r]}{': ' + evaluator.reason[r] if evaluator.reason[r] else ''}")
+        if goal_k is None:
+            what = (f"goal (x={gx:.3f}, y={gy:.3f}) has no traversable rest at any of {headings} headings "
+                    f"(at {math.degrees(goal_states[0, 2]):.0f} deg: {evaluator.status[r]})")
+        raise InputError(what)
+    return goal_k
 
 
 def stats_line(path: Path) -> str:
