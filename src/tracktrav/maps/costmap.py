@@ -289,27 +289,10 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
     grid = map_grid(terrain, robot, stride, options)
     check_known_ground(terrain, robot, grid)
 
-    n_yaw, (rows, cols) = len(yaw_list), grid.shape
-    names = layer_names(f.name for f in robot.flippers)
-    # the layers, the masks and the batch of states of one chunk of rows, float64
-    check_memory(n_yaw * rows * cols * (len(names) + 4) * 8 * 2, f"a {rows} x {cols} map x {n_yaw} yaws",
-                 "use a larger --stride or fewer --yaws")
-    layers = {n: np.full((n_yaw, rows, cols), np.nan) for n in names}
-    valid = np.zeros((n_yaw, rows, cols), bool)
-    fits = grid.fits
-    reason_code = np.where(fits, 0, 1)[None].repeat(n_yaw, axis=0).astype(np.int16)
-    reasons = [REASON_VALID, REASON_NO_FIT]
-    done = np.zeros(rows, bool)
-    fingerprint = run_fingerprint(terrain, robot, n_yaw, grid.stride, method, options)
-    if checkpoint is not None:
-        saved = checkpoint.load(fingerprint)
-        if saved is not None:
-            done = saved["done"]
-            reasons = saved["reasons"]
-            valid[:, done] = saved["valid"][:, done]
-            reason_code[:, done] = saved["reason_code"][:, done]
-            for n in names:
-                layers[n][:, done] = saved["layers"][n][:, done]
+    n_yaw = len(yaw_list)
+    # (the inputs' digest only where a checkpoint keeps it)
+    fingerprint = None if checkpoint is None else run_fingerprint(terrain, robot, n_yaw, grid.stride, method, options)
+    layers, valid, reason_code, reasons, done = _empty_or_resumed(robot, grid, n_yaw, checkpoint, fingerprint)
 
     (c0, c1) = grid.cols_fit
     n_cols = c1 - c0 + 1
@@ -328,8 +311,33 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
             bar.update(len(states))
     return CostMap(yaws=yaw_list, resolution=grid.resolution, origin=grid.origin, stride=grid.stride,
                    method=method, robot=robot.name, flipper_names=tuple(f.name for f in robot.flippers),
-                   layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=fits,
+                   layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=grid.fits,
                    cost_scales=scales)
+
+
+def _empty_or_resumed(robot, grid, n_yaw, checkpoint, fingerprint):
+    """The arrays a map fills: layers {name: (n_yaw, rows, cols) float}, valid (n_yaw, rows, cols),
+    reason_code (int16, alike) with its reasons, and done (rows,) bool; empty (NaN, the cells where
+    the robot does not fit so coded), or as far as ``checkpoint`` holds the run ``fingerprint``."""
+    rows, cols = grid.shape
+    names = layer_names(f.name for f in robot.flippers)
+    # the layers, the masks and the batch of states of one chunk of rows, float64
+    check_memory(n_yaw * rows * cols * (len(names) + 4) * 8 * 2, f"a {rows} x {cols} map x {n_yaw} yaws",
+                 "use a larger --stride or fewer --yaws")
+    layers = {n: np.full((n_yaw, rows, cols), np.nan) for n in names}
+    valid = np.zeros((n_yaw, rows, cols), bool)
+    reason_code = np.where(grid.fits, 0, 1)[None].repeat(n_yaw, axis=0).astype(np.int16)
+    reasons = [REASON_VALID, REASON_NO_FIT]
+    done = np.zeros(rows, bool)
+    saved = checkpoint.load(fingerprint) if checkpoint is not None else None
+    if saved is not None:
+        done = saved["done"]
+        reasons = saved["reasons"]
+        valid[:, done] = saved["valid"][:, done]
+        reason_code[:, done] = saved["reason_code"][:, done]
+        for n in names:
+            layers[n][:, done] = saved["layers"][n][:, done]
+    return layers, valid, reason_code, reasons, done
 
 
 def _store(batch, row_span, col_span, n_yaw, robot, layers, valid, reason_code, reasons, reason_index):
