@@ -202,10 +202,7 @@ def import_(
                                                     "default: the last)"),
 ):
     """Turn a point cloud, mesh, raster or ROS bag message into a DEM (heights + per-cell counts + fill mask)."""
-    import numpy as np
-
     from ..errors import InputError
-    from ..terrain.io import save_terrain
     from ..terrain.io.importer import check_cloud_options, import_terrain, source_kind
     from ..terrain.io.ros.bags import is_bag
 
@@ -239,12 +236,9 @@ def import_(
                        svm_max_points=svm_max_points, rng=seed,
                        outliers=_numbers(outliers, "--outliers", (2,)))
     else:
-        cloud_only = {"--transform/--poses": matrix is not None, "--crop": crop is not None,
-                      "--min-range": min_range != 0, "--max-range": max_range is not None,
-                      "--outliers": outliers is not None, "--method": method != "bin"}
-        given = [k for k, v in cloud_only.items() if v]
-        if given:
-            raise InputError(f"{', '.join(given)} apply to point clouds; {source.name} is a {kind}")
+        _no_cloud_options(source, kind, {"--transform/--poses": matrix is not None, "--crop": crop is not None,
+                                         "--min-range": min_range != 0, "--max-range": max_range is not None,
+                                         "--outliers": outliers is not None, "--method": method != "bin"})
     tiles = _tiling(tile)
     floor_z = _floor(floor, tiles)
     if floor is not None and kind != "mesh":
@@ -252,22 +246,9 @@ def import_(
     hr = _numbers(height_range, "--height-range", (2,))
     extra = {}
     if picked is not None:
-        from ..terrain.io.importer import points_to_dem
-        from ..terrain.io.ros.dems import dem_from_gridmap, points_from_bag_message
-
         if tiles != (1, 1) or pitch is not None or hr is not None:
             raise InputError("--tile, --pitch and --height-range do not apply to bag messages")
-        if kind == "cloud":
-            try:
-                layers = points_to_dem(points_from_bag_message(picked), resolution, **options)
-            except InputError as exc:
-                raise InputError(f"{source} {topic}: {exc}") from None
-        else:
-            from_gridmap = dem_from_gridmap(picked, layer or "elevation")
-            layers, extra = from_gridmap.dem, from_gridmap.extra
-            typer.echo(f"{source} {topic}: message {picked.index + 1} of {picked.count}, stamp {picked.stamp:.6f} s, "
-                       f"frame {from_gridmap.gridmap.frame_id or '(none)'}, layers {', '.join(from_gridmap.gridmap.layers)}"
-                       + (" (rotated map resampled to the frame's axes)" if from_gridmap.gridmap.resampled else ""))
+        layers, extra = _bag_layers(source, topic, picked, kind, resolution, options, layer)
     elif kind == "mesh":
         layers = _mesh_layers(source, resolution, tiles, pitch, floor_z)
     else:
@@ -279,16 +260,53 @@ def import_(
         h, filled = fill_holes(layers.terrain.heights, layers.terrain.resolution, max_hole)
         layers = DemLayers(Terrain(h, layers.terrain.resolution, layers.terrain.origin), layers.counts,
                            layers.filled | filled)
+    _write_import(layers, extra, output, png, f"{kind} {source.name}", source.name)
+
+
+def _no_cloud_options(source: Path, kind: str, given: dict) -> None:
+    """Refuse the cloud-only options set (``given``: option -> set or not) for a source of another ``kind``."""
+    from ..errors import InputError
+
+    named = [k for k, v in given.items() if v]
+    if named:
+        raise InputError(f"{', '.join(named)} apply to point clouds; {source.name} is a {kind}")
+
+
+def _bag_layers(source: Path, topic: str, picked, kind: str, resolution: float, options: dict, layer):
+    """The `DemLayers` of a bag message and its extra GridMap layers ({} for a cloud)."""
+    from ..errors import InputError
+    from ..terrain.io.importer import points_to_dem
+    from ..terrain.io.ros.dems import dem_from_gridmap, points_from_bag_message
+
+    if kind == "cloud":
+        try:
+            return points_to_dem(points_from_bag_message(picked), resolution, **options), {}
+        except InputError as exc:
+            raise InputError(f"{source} {topic}: {exc}") from None
+    from_gridmap = dem_from_gridmap(picked, layer or "elevation")
+    typer.echo(f"{source} {topic}: message {picked.index + 1} of {picked.count}, stamp {picked.stamp:.6f} s, "
+               f"frame {from_gridmap.gridmap.frame_id or '(none)'}, layers {', '.join(from_gridmap.gridmap.layers)}"
+               + (" (rotated map resampled to the frame's axes)" if from_gridmap.gridmap.resampled else ""))
+    return from_gridmap.dem, from_gridmap.extra
+
+
+def _write_import(layers, extra: dict, output: Path, png, what: str, name: str) -> None:
+    """Save the imported DEM (with its layers and ``extra``) to ``output`` and say what it holds;
+    with ``png``, its shaded relief too."""
+    import numpy as np
+
+    from ..terrain.io import save_terrain
+
     terrain = layers.terrain
     save_terrain(terrain, output, layers={**layers.layers(), **extra})
     rows, cols = terrain.shape
-    typer.echo(f"wrote {output}: {kind} {source.name} -> {rows} x {cols} cells at {terrain.resolution:g} m, "
+    typer.echo(f"wrote {output}: {what} -> {rows} x {cols} cells at {terrain.resolution:g} m, "
                f"heights [{np.nanmin(terrain.heights):.3f}, {np.nanmax(terrain.heights):.3f}] m, "
                f"{terrain.unknown_fraction:.1%} unknown, {int(layers.filled.sum())} cells filled")
     if png is not None:
         from ..viz.relief import save_relief_png
 
-        save_relief_png(terrain, png, title=f"{source.name}: {rows} x {cols} cells at {terrain.resolution:g} m")
+        save_relief_png(terrain, png, title=f"{name}: {rows} x {cols} cells at {terrain.resolution:g} m")
         typer.echo(f"wrote {png}")
 
 
