@@ -90,24 +90,7 @@ def solve_qp(h, g, A, b, m, x, active, lam, warm, n_warm):
     k = np.int64(0)  # (not a literal: numba would compile _cholesky_solve for k = 0 apart)
     w = 0
     for it in range(MAX_ACTIVATIONS):
-        p = -1
-        while p < 0 and w < n_warm:  # a warm row that is still violated
-            i = warm[w]
-            w += 1
-            s = -b[i]
-            for a in range(n):
-                s += A[i, a] * x[a]
-            if s < -FEAS_TOL:
-                p = i
-        if p < 0:  # the most violated row, its violation measured in metres of gap
-            worst = -FEAS_TOL
-            for i in range(m):
-                s = -b[i]
-                for a in range(n):
-                    s += A[i, a] * x[a]
-                if s < worst:
-                    worst = s
-                    p = i
+        p, w = _next_violated(A, b, m, x, n, warm, n_warm, w)
         if p < 0:
             return OK, k, it
         lam_p = 0.0
@@ -162,6 +145,32 @@ def solve_qp(h, g, A, b, m, x, active, lam, warm, n_warm):
             _active_gram(A, active, k, hinv, M)
         _active_gram(A, active, k, hinv, M)
     return CAPPED, k, MAX_ACTIVATIONS
+
+
+@numba.njit(cache=True, nogil=True)
+def _next_violated(A, b, m, x, n, warm, n_warm, w):
+    """The row of ``A x >= b`` to add next (over the first ``n`` columns), and the next warm index:
+    the first warm row from ``w`` still violated, else the most violated of the first ``m``
+    (violation in metres of gap); -1 when none is violated by more than `FEAS_TOL`."""
+    p = -1
+    while p < 0 and w < n_warm:  # a warm row that is still violated
+        i = warm[w]
+        w += 1
+        s = -b[i]
+        for a in range(n):
+            s += A[i, a] * x[a]
+        if s < -FEAS_TOL:
+            p = i
+    if p < 0:  # the most violated row, its violation measured in metres of gap
+        worst = -FEAS_TOL
+        for i in range(m):
+            s = -b[i]
+            for a in range(n):
+                s += A[i, a] * x[a]
+            if s < worst:
+                worst = s
+                p = i
+    return p, w
 
 
 @numba.njit(cache=True, nogil=True)
