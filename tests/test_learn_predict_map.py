@@ -122,7 +122,7 @@ def test_compare_counts_the_solver_values_inside_the_learnt_band(setup, tmp_path
 
 @pytest.mark.parametrize("args, message", [
     ([], "--map needs -o OUT.npz"),
-    (["-o", "{tmp}/m.tif"], "must be a .npz file"),
+    (["-o", "{tmp}/m.tif"], "cannot write the learnt cost map to"),
     (["-o", "{tmp}/m.npz", "--png", "{tmp}/m.jpg"], "must be a .png file"),
     (["-o", "{tmp}/m.npz", "--robot", "scout"], "this mobility model was trained for robot talos"),
     (["-o", "{tmp}/m.npz", "--yaws", "0"], "yaws (number of headings) must be a whole number >= 1, got 0"),

@@ -124,7 +124,7 @@ def test_map_bad_input_is_one_line_and_exit_2(capsys, fake, dem, tmp_path, extra
 
 def test_map_output_must_be_npz(capsys, fake, dem, tmp_path):
     code, _, err = run(capsys, "map", dem, "--robot", "talos", "-o", tmp_path / "m.tif")
-    assert code == 2 and "must be a .npz file" in err
+    assert code == 2 and "unsupported cost map format .tif; expected one of .npz .zarr (OUT.tif and the PNGs" in err
 
 
 def test_map_over_terrain_with_no_valid_cell_exits_2(capsys, fake, tmp_path):

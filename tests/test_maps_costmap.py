@@ -248,14 +248,14 @@ def test_load_errors_name_the_file(tmp_path):
     with pytest.raises(InputError, match=r"junk\.npz is not a readable cost map \.npz"):
         CostMap.load(tmp_path / "junk.npz")
     (tmp_path / "m.csv").write_text("")
-    with pytest.raises(InputError, match=r"unsupported format \.csv; expected \.npz$"):
+    with pytest.raises(InputError, match=r"m\.csv: unsupported cost map format \.csv; expected one of \.npz \.zarr$"):
         CostMap.load(tmp_path / "m.csv")
 
 
 def test_save_rejects_unknown_suffix(talos, fake, tmp_path):
     cm = cost_map(tilted(), talos, yaws=2, stride=4)
     with pytest.raises(InputError, match=r"^cannot write a cost map to .*m\.png: unsupported format \.png; "
-                                         r"expected \.npz or \.tif$"):
+                                         r"expected one of \.npz \.tif \.tiff \(a \.zarr site map is written tile by tile"):
         cm.save(tmp_path / "m.png")
 
 

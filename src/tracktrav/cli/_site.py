@@ -24,10 +24,11 @@ def map_tiled(terrain_path, robot_name, output, *, yaws, stride, method, workers
     """
     from ..maps import site_map
     from ..maps.site import check_engine
+    from ..maps.store import is_store
     from ..robot import load_robot
 
     check_engine(engine, address)
-    to_store = output.suffix.lower() == ".zarr"
+    to_store = is_store(output)
     if to_store and ros_outputs:
         raise InputError("--bag and --nav2 need the map in one piece: write a .npz map, or read a window of the "
                          ".zarr site map in Python (SiteMap.read)")

@@ -212,8 +212,9 @@ def _predict_map(terrain_path, model_file, robot, output, yaws, stride, compare,
 
     if output is None:
         raise InputError("--map needs -o OUT.npz, the map file to write")
-    if output.suffix.lower() != ".npz":
-        raise InputError(f"output {output} must be a .npz file (the cost map format of `tracktrav map`)")
+    from ..maps.io import map_output_format
+
+    map_output_format(output, "the learnt cost map", whole=True)  # one that holds every layer
     check_output_path(output, "output")
     if png is not None:
         if png.suffix.lower() != ".png":

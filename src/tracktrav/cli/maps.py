@@ -66,16 +66,15 @@ def map_command(
     """
     from ..maps import Checkpoint, cost_map
 
-    suffix = output.suffix.lower()
-    if suffix not in (".npz", ".zarr"):
-        raise InputError(f"output {output} must be a .npz file (OUT.tif and PNGs are written beside it) or a .zarr "
-                         "site map")
-    if suffix == ".npz":
+    from ..maps.io import SITE_MAP, map_output_format
+
+    to_store = map_output_format(output) is SITE_MAP
+    if not to_store:
         check_output_path(output, "output")
     elif output.exists() and not output.is_dir():
         raise InputError(f"output {output} is a file: a .zarr site map is a folder; remove it or choose another name")
     mapping = _check_ros_outputs(bag, ros, nav2, nav2_layer, lethal, invalid, stamp)
-    if engine != "local" or tile is not None or suffix == ".zarr":
+    if engine != "local" or tile is not None or to_store:
         from ._site import map_tiled
 
         cm, t, r, cleanup = map_tiled(terrain, robot, output, yaws=yaws, stride=stride, method=method,

@@ -196,15 +196,9 @@ class CostMap(YawLayers):
              cols: tuple[int, int] | None = None) -> "CostMap":
         """Read a map written by `CostMap.save` (`.npz`), or map rows [r0, r1) x columns [c0, c1) of a
         `.zarr` site map (`maps.store.SiteMap.read`: only that window's chunks are read)."""
-        from .store import SiteMap, is_store
-
-        if is_store(path):
-            return SiteMap(path).read(rows, cols)
-        if rows is not None or cols is not None:
-            raise InputError("rows= and cols= read a window of a .zarr site map; a .npz map is read whole")
         from .io import load_costmap
 
-        return load_costmap(path)
+        return load_costmap(path, rows, cols)
 
 
 def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_rows,

@@ -1,4 +1,6 @@
-"""Cost map files: `.npz` (every layer; read back by `load_costmap`) and GeoTIFF bands (io extra).
+"""Cost map files: `.npz` (every layer; read back by `load_costmap`), GeoTIFF bands (io extra) and
+the `.zarr` site map (read here, written tile by tile by `maps.store`), one table by suffix:
+`COSTMAP_FORMATS`, rows of the terrain's `Format` looked up by the same `find_format`.
 
 The `.npz` keys: ``format`` ("tracktrav-costmap-1"), ``yaws`` (n_yaw,) rad, ``resolution`` m,
 ``origin`` (2,) m, ``stride``, ``method``, ``robot``, ``flipper_names``, ``cost_scales`` (G, O, A),
@@ -23,6 +25,7 @@ import numpy as np
 
 from .._typing import PathLike
 from ..errors import InputError, require
+from ..terrain.io.formats import Format, find_format
 
 if TYPE_CHECKING:  # (names of the hints only; importing them here would be circular)
     from .costmap import CostMap
@@ -31,25 +34,21 @@ FORMAT = "tracktrav-costmap-1"
 
 
 def save_costmap(costmap: "CostMap", path: PathLike) -> Path:
-    """Write ``costmap`` to ``path`` by suffix: `.npz` or `.tif`/`.tiff` (needs rasterio, the io extra)."""
+    """Write ``costmap`` to ``path`` by suffix (`COSTMAP_FORMATS`): `.npz` or `.tif`/`.tiff` (needs
+    rasterio, the io extra); the file appears whole or not at all."""
     from .._files import atomic_output
 
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".npz":
-        with atomic_output(path, "cost map") as tmp:  # never overwrite the previous map in place
-            write_npz(costmap, tmp)
-    elif suffix in (".tif", ".tiff"):
-        require("rasterio", "io")
-        with atomic_output(path, "cost map") as tmp:
-            write_geotiff(costmap, tmp)
-    else:
-        raise InputError(f"cannot write a cost map to {path}: unsupported format {suffix or '(none)'}; "
-                         f"expected .npz or .tif")
+    fmt = find_format(path, COSTMAP, "a cost map", writing=True, formats=COSTMAP_FORMATS,
+                      hint=" (a .zarr site map is written tile by tile: cost_map(..., store=path))")
+    if fmt.extra is not None:
+        require("rasterio", fmt.extra)  # before the temporary file
+    with atomic_output(path, "cost map") as tmp:  # never overwrite the previous map in place
+        fmt.write(tmp, costmap)
     return path
 
 
-def write_npz(costmap, path: Path) -> None:
+def write_npz(path: Path, costmap) -> None:
     """Write every layer, the geometry and the summaries to a compressed `.npz`."""
     arrays = {
         "format": np.asarray(FORMAT), "yaws": costmap.yaws, "resolution": np.float64(costmap.resolution),
@@ -64,17 +63,26 @@ def write_npz(costmap, path: Path) -> None:
         np.savez_compressed(f, **arrays)
 
 
-def load_costmap(path: PathLike) -> "CostMap":
-    """Read a cost map `.npz` written by `save_costmap`; problems are `InputError` naming the file."""
+def load_costmap(path: PathLike, rows: tuple[int, int] | None = None,
+                 cols: tuple[int, int] | None = None) -> "CostMap":
+    """Read a cost map by suffix (`COSTMAP_FORMATS`): a `.npz` written by `save_costmap` (whole), or
+    map rows [r0, r1) x columns [c0, c1) of a `.zarr` site map (`maps.store.SiteMap.read`);
+    problems are `InputError` naming the file."""
+    path = Path(path)
+    fmt = find_format(path, COSTMAP, "cost map file", formats=COSTMAP_FORMATS)
+    return fmt.read(path, rows=rows, cols=cols)
+
+
+def read_npz(path: Path, rows=None, cols=None) -> "CostMap":
+    """The `CostMap` of a `.npz` written by `write_npz` (read whole: ``rows`` and ``cols`` are refused)."""
     from .costmap import CostMap, layer_names
 
-    path = Path(path)
+    if rows is not None or cols is not None:
+        raise InputError("rows= and cols= read a window of a .zarr site map; a .npz map is read whole")
     if not path.exists():
         raise InputError(f"cost map file {path} does not exist")
     if not path.is_file():
         raise InputError(f"cost map file {path} is a folder, not a file")
-    if path.suffix.lower() != ".npz":
-        raise InputError(f"cost map file {path}: unsupported format {path.suffix or '(none)'}; expected .npz")
     try:
         with np.load(path, allow_pickle=False) as data:
             if "format" not in data.files or str(data["format"]) != FORMAT:
@@ -112,7 +120,7 @@ def geotiff_bands(costmap) -> list[tuple[str, np.ndarray]]:
     return bands
 
 
-def write_geotiff(costmap, path: Path) -> None:
+def write_geotiff(path: Path, costmap) -> None:
     """Write the summaries and per-yaw layers as float32 bands of one GeoTIFF (needs rasterio)."""
     rasterio = require("rasterio", "io")
 
@@ -130,3 +138,34 @@ def write_geotiff(costmap, path: Path) -> None:
         dst.update_tags(method=costmap.method, robot=costmap.robot, stride=str(costmap.stride),
                         yaws_deg=",".join(f"{np.degrees(y):g}" for y in costmap.yaws),
                         cost_scales=",".join(f"{v:g}" for v in costmap.cost_scales.as_tuple()))
+
+
+def read_site_map(path: Path, rows=None, cols=None) -> "CostMap":
+    """A window (all of it by default) of a `.zarr` site map as a `CostMap` (`maps.store.SiteMap.read`)."""
+    from .store import SiteMap
+
+    return SiteMap(path).read(rows, cols)
+
+
+#: the kind of the cost map rows of `Format` (the terrain's table has dem, cloud, mesh, scene)
+COSTMAP = "cost map"
+#: a site map: a folder written tile by tile (`cost_map(..., store=)`), read lazily by window
+SITE_MAP = Format("site map (zarr)", COSTMAP, (".zarr",), read_site_map)
+#: the cost map formats by suffix, for `CostMap.save`/`load`, `save_costmap`/`load_costmap` and the CLI's
+#: outputs: the `.npz` holds every layer; the GeoTIFF's bands are a view (summaries and per-yaw layers)
+COSTMAP_FORMATS = (
+    Format("cost map NPZ", COSTMAP, (".npz",), read_npz, write_npz),
+    Format("cost map GeoTIFF", COSTMAP, (".tif", ".tiff"), None, write_geotiff, extra="io", complete=False),
+    SITE_MAP,
+)
+
+
+def map_output_format(path: PathLike, what: str = "output", *, whole: bool = False) -> Format:
+    """The format of a map run's output ``path``: one that holds every layer (`.npz`, or with
+    ``whole`` False a `.zarr` site map, which the run writes tile by tile); `InputError` naming the
+    ones that would do otherwise."""
+    if whole:
+        return find_format(path, COSTMAP, what, writing=True, formats=COSTMAP_FORMATS,
+                           accept=lambda f: f.complete)
+    return find_format(path, COSTMAP, what, formats=COSTMAP_FORMATS, accept=lambda f: f.complete,
+                       hint=" (OUT.tif and the PNGs are written beside a .npz)")

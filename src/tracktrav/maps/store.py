@@ -41,8 +41,10 @@ def _zarr():
 
 
 def is_store(path: PathLike) -> bool:
-    """Whether ``path`` names a site-map store (a ``.zarr`` folder or name)."""
-    return Path(path).suffix.lower() == ".zarr"
+    """Whether ``path`` names a site-map store (a ``.zarr`` folder or name: `maps.io.SITE_MAP`)."""
+    from .io import SITE_MAP
+
+    return Path(path).suffix.lower() in SITE_MAP.suffixes
 
 
 def _read_attrs(path: Path) -> dict:

@@ -16,6 +16,9 @@ The readers and writers of one kind share a signature:
 
 The packages of an extra are imported by the readers themselves (`tracktrav.errors.require`), so a
 missing one fails with a one-line message naming the extra, and only when its format is used.
+
+The layers above keep their own tables of `Format` rows and look them up with the same
+`find_format` (``formats=``): the cost maps' is `tracktrav.maps.io.COSTMAP_FORMATS`.
 """
 
 from __future__ import annotations
@@ -35,11 +38,12 @@ class Format:
     """One file format of `FORMATS`."""
 
     name: str
-    kind: str  # a key of `KINDS`
+    kind: str  # a key of `KINDS`, or the name of another layer's kind ("cost map")
     suffixes: tuple[str, ...]  # lower case, with the dot
-    read: Callable
+    read: Callable | None  # None: write only
     write: Callable | None = None  # None: read only
     extra: str | None = None  # the pip extra (``tracktrav[io]``) its reader and writer need
+    complete: bool = True  # reads back as what was written (False: a view of it, such as GeoTIFF bands)
 
 
 # DEMs: one signature for the three readers and the three writers (see the module docstring)
@@ -96,8 +100,10 @@ def suffixes(*kinds: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(s for f in FORMATS if f.kind in kinds for s in f.suffixes))
 
 
-def find_format(path: Path, kind: str, what: str, *, writing: bool = False, hint: str = "") -> Format:
-    """The format of ``kind`` that ``path``'s suffix names (for writing: one with a writer).
+def find_format(path: Path, kind: str, what: str, *, writing: bool = False, hint: str = "",
+                formats: tuple[Format, ...] = FORMATS, accept: Callable[[Format], bool] | None = None) -> Format:
+    """The format of ``kind`` in ``formats`` that ``path``'s suffix names: for reading one with a
+    reader, for writing one with a writer, and one that ``accept`` takes when it is given.
 
     Raises
     ------
@@ -105,15 +111,19 @@ def find_format(path: Path, kind: str, what: str, *, writing: bool = False, hint
         If no such format exists; the message names ``what`` (the file's role), the suffix, the
         suffixes that would do and ``hint``.
     """
+    def usable(fmt: Format) -> bool:
+        return (fmt.kind == kind and (fmt.write if writing else fmt.read) is not None
+                and (accept is None or accept(fmt)))
+
     suffix = Path(path).suffix.lower()
-    for fmt in FORMATS:
-        if fmt.kind == kind and suffix in fmt.suffixes and (fmt.write is not None or not writing):
+    for fmt in formats:
+        if suffix in fmt.suffixes and usable(fmt):
             return fmt
-    known = " ".join(s for f in FORMATS if f.kind == kind and (f.write is not None or not writing) for s in f.suffixes)
+    known = " ".join(s for f in formats if usable(f) for s in f.suffixes)
     found = suffix or "(none)"
     if writing:
         raise InputError(f"cannot write {what} to {path}: unsupported format {found}; expected one of {known}{hint}")
-    raise InputError(f"{what} {path}: unsupported {KINDS[kind]} format {found}; expected one of {known}{hint}")
+    raise InputError(f"{what} {path}: unsupported {KINDS.get(kind, kind)} format {found}; expected one of {known}{hint}")
 
 
 def existing_file(path, what: str, give: str = "a file") -> Path:
