@@ -142,7 +142,8 @@ def calib(tmp_path):
     (["{cloud}", "-o", "{tmp}/o.npz", "--poses", "{tmp}/poses.csv"], "--poses needs --stamp"),
     (["{cloud}", "-o", "{tmp}/o.npz", "-r", "0"], "--resolution must be > 0 m, got 0"),
     (["{cloud}", "-o", "{tmp}/o.npz", "-r", "-0.1"], "--resolution must be > 0 m"),
-    (["{cloud}", "-o", "{tmp}/o.txt"], "--output must end in .npz or .tif"),
+    (["{cloud}", "-o", "{tmp}/o.txt"], "cannot write --output to"),
+    (["{cloud}", "-o", "{tmp}/o.png"], "unsupported format .png; expected one of .npz .tif .tiff"),
     (["{cloud}", "-o", "{tmp}/o.npz", "--statistic", "mode"], "statistic must be one of"),
     # the options before the data: a bad option on a cloud too small for a DEM names the option
     (["{tmp}/two.xyz", "-o", "{tmp}/o.npz", "--statistic", "bogus"], "statistic must be one of"),

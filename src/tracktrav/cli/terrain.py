@@ -203,6 +203,7 @@ def import_(
 ):
     """Turn a point cloud, mesh, raster or ROS bag message into a DEM (heights + per-cell counts + fill mask)."""
     from ..errors import InputError
+    from ..terrain.io.formats import find_format
     from ..terrain.io.importer import check_cloud_options, import_terrain, source_kind
     from ..terrain.io.ros.bags import is_bag
 
@@ -213,9 +214,8 @@ def import_(
                         outliers=_numbers(outliers, "--outliers", (2,)), statistic=statistic, max_hole=max_hole,
                         min_points=min_points, method=method, svm_nu=svm_nu, svm_sigma=svm_sigma,
                         svm_surface=svm_surface, svm_max_points=svm_max_points)
-    out_suffix = output.suffix.lower()
-    if out_suffix not in (".npz", ".tif", ".tiff"):
-        raise InputError(f"--output must end in .npz or .tif, got {output.name!r}")
+    # a format that keeps the import's counts and filled layers
+    find_format(output, "dem", "--output", writing=True, accept=lambda f: f.complete)
     check_output_path(output, "output")
     picked = None
     if is_bag(source):

@@ -83,7 +83,7 @@ def _without_binary(write_points):
 FORMATS = (
     Format("terrain NPZ", "dem", (".npz",), _read_npz, _write_npz),
     Format("GeoTIFF", "dem", (".tif", ".tiff"), _read_geotiff, _write_geotiff, extra="io"),
-    Format("PNG heightmap", "dem", (".png",), _read_png, _write_png, extra="io"),
+    Format("PNG heightmap", "dem", (".png",), _read_png, _write_png, extra="io", complete=False),  # 16-bit heights only
     Format("PCD", "cloud", (".pcd",), pcd.read_pcd, pcd.write_pcd),
     Format("PLY", "cloud", (".ply",), ply.read_ply, ply.write_ply),
     Format("LAS/LAZ", "cloud", (".las", ".laz"), las.read_las, _without_binary(las.write_las), extra="io"),
