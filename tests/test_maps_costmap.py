@@ -337,3 +337,18 @@ def test_unreadable_checkpoint_is_named(talos, fake, tmp_path):
     ck.path.write_bytes(b"garbage")
     with pytest.raises(InputError, match=r"^checkpoint .*m\.checkpoint\.npz is unreadable .*delete it to start over$"):
         cost_map(tilted(), talos, yaws=2, stride=4, checkpoint=ck)
+
+
+def test_one_table_of_cost_map_formats_by_suffix():
+    from tracktrav.maps.io import COSTMAP_FORMATS, SITE_MAP, map_output_format
+    from tracktrav.maps.store import is_store
+
+    assert [f.suffixes for f in COSTMAP_FORMATS] == [(".npz",), (".tif", ".tiff"), (".zarr",)]
+    assert map_output_format("m.NPZ").name == "cost map NPZ" and map_output_format("m.zarr") is SITE_MAP
+    assert is_store("a/m.zarr") and not is_store("m.npz")
+    with pytest.raises(InputError, match=r"^output m\.tif: unsupported cost map format \.tif; expected one of "
+                                         r"\.npz \.zarr \(OUT\.tif and the PNGs are written beside a \.npz\)$"):
+        map_output_format("m.tif")
+    with pytest.raises(InputError, match=r"^cannot write the learnt map to m\.zarr: unsupported format \.zarr; "
+                                         r"expected one of \.npz$"):
+        map_output_format("m.zarr", "the learnt map", whole=True)
