@@ -197,3 +197,21 @@ def test_every_table_of_measured_figures_names_its_command():
                 missing.append(f"docs/{page.name}:{n} ({header[:60]})")
     assert not missing, ("tables of measured figures whose section names no `bench/...` or `tracktrav ...` command "
                          "before them: " + "; ".join(missing))
+
+
+def test_the_terrain_model_reads_no_files():
+    """`terrain/*.py` (the DEM, its surface, generators, features, clouds, meshes, reconstruction) is the
+    model; file formats and ROS I/O are `terrain/io/`, reached only by `Terrain.load`/`save`."""
+    import ast
+
+    reaches = []
+    for path in sorted((PACKAGE / "terrain").glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        allowed = {id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and f.name in ("load", "save")
+                   and path.name == "dem.py" for n in ast.walk(f)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and id(node) not in allowed:
+                module = ("." * node.level) + (node.module or "")
+                if module in (".io", "..terrain.io", "tracktrav.terrain.io") or module.startswith((".io.", "tracktrav.terrain.io.")):
+                    reaches.append(f"terrain/{path.name}:{node.lineno} imports {module}")
+    assert not reaches, "the terrain model imports its file formats: " + "; ".join(reaches)

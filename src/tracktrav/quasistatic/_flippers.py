@@ -326,6 +326,118 @@ def _reachable(B, ra, ca, rb, cb, rc, cc, n, z_max, r_max, span):
 
 
 @numba.njit(cache=True, nogil=True)
+def _chain_radii(chain, at, reach):
+    """The profile chain's radii from the hinge into ``at`` (m) and their squares into ``reach``;
+    returns (r_in2, z_max): the square of the profile's inner radius (its nearest point to the
+    hinge, m^2) and its largest z (m)."""
+    nc = chain.shape[0]
+    r_in2 = math.inf
+    z_max = 0.0
+    for i in range(nc):
+        at[i] = math.sqrt(chain[i, 0] ** 2 + chain[i, 1] ** 2)
+        reach[i] = at[i] * at[i]
+        z_max = max(z_max, chain[i, 1])
+    for i in range(nc - 1):
+        ex, ez = chain[i + 1, 0] - chain[i, 0], chain[i + 1, 1] - chain[i, 1]
+        u = min(max(-(chain[i, 0] * ex + chain[i, 1] * ez) / (ex * ex + ez * ez), 0.0), 1.0)
+        r_in2 = min(r_in2, (chain[i, 0] + u * ex) ** 2 + (chain[i, 1] + u * ez) ** 2)
+    return r_in2, z_max
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_candidates(chain, at, reach, B, cur, nxt, c0, prof, found):
+    """Algorithm 2's candidates of one DEM cell (`first_contact`'s (i)-(iv)): its vertex 00 (row
+    ``cur``, column ``c0`` of the row buffer ``B``), the edges 00-01, 00-10, 00-11 and the
+    triangles (00, 01, 11), (00, 11, 10), each against the hull turning from ``a0``.
+
+    prof : (a0, half_w, r_max, r_max2, r_in2, z_max) of the flipper's profile (rad, m, m, m^2, m^2, m).
+    found : (best, span, cos_span, bq0, bq1, bq2): the first contact so far (rad, rad, -, and its
+        hinge-frame point, m), lowered here where the hull touches this cell sooner.
+
+    Returns (at_start, best, span, cos_span, bq0, bq1, bq2); ``at_start``: the vertex lies inside
+    the hull at the start (a contact at ``a0`` at the vertex; the rest is then unchanged).
+    """
+    a0, half_w, r_max, r_max2, r_in2, z_max = prof
+    best, span, cos_span, bq0, bq1, bq2 = found
+    # (i) the vertex against the profile's boundary (|y| <= w/2)
+    if B[cur, c0, _SIDE] == 0.0 and B[cur, c0, _RHO] < r_max:
+        rho2 = B[cur, c0, _RHO] * B[cur, c0, _RHO]
+        if rho2 <= r_in2 or _inside(chain, B[cur, c0, _P0], B[cur, c0, _P2]):
+            return True, best, span, cos_span, bq0, bq1, bq2  # overlapping at the start
+        if _reachable(B, cur, c0, cur, c0, cur, c0, 1, z_max, r_max, span):
+            t = _point_vs_profile(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], rho2, span, cos_span)
+            if a0 + t < best:
+                best = a0 + t
+                span, cos_span = best - a0, math.cos(best - a0)
+                bq0, bq1, bq2 = B[cur, c0, _Q0], B[cur, c0, _Q1], B[cur, c0, _Q2]
+    # the edges 00-01, 00-10, 00-11
+    for e in range(3):
+        r_e = cur if e == 0 else nxt
+        c_e = c0 if e == 1 else c0 + 1
+        if B[r_e, c_e, _OK] == 0.0 or (B[cur, c0, _SIDE] == B[r_e, c_e, _SIDE] and B[cur, c0, _SIDE] != 0.0):
+            continue  # unknown, or beside the width's slab
+        if not _reachable(B, cur, c0, r_e, c_e, r_e, c_e, 2, z_max, r_max, span):
+            continue
+        # (ii) crossings of the side planes against the profile's boundary
+        for face in range(2):
+            s = -half_w if face == 0 else half_w
+            da, db = B[cur, c0, _Q1] - s, B[r_e, c_e, _Q1] - s
+            if (da < 0.0) == (db < 0.0) or da == db:
+                continue
+            u = da / (da - db)
+            x0 = B[cur, c0, _P0] + u * (B[r_e, c_e, _P0] - B[cur, c0, _P0])
+            x2 = B[cur, c0, _P2] + u * (B[r_e, c_e, _P2] - B[cur, c0, _P2])
+            rho2 = x0 * x0 + x2 * x2
+            if rho2 >= r_max2 or rho2 <= r_in2:
+                continue  # beyond the tip, or inside at every angle (then overlapping at the start)
+            t = _point_vs_profile(chain, at, reach, x0, x2, rho2, span, cos_span)
+            if a0 + t < best:
+                best = a0 + t
+                span, cos_span = best - a0, math.cos(best - a0)
+                bq0 = B[cur, c0, _Q0] + u * (B[r_e, c_e, _Q0] - B[cur, c0, _Q0])
+                bq1 = s
+                bq2 = B[cur, c0, _Q2] + u * (B[r_e, c_e, _Q2] - B[cur, c0, _Q2])
+        # (iii) the part with |y| <= w/2 against the extrusion edges
+        u_lo, u_hi = 0.0, 1.0
+        d1 = B[r_e, c_e, _Q1] - B[cur, c0, _Q1]
+        if d1 != 0.0:
+            ua, ub = (-half_w - B[cur, c0, _Q1]) / d1, (half_w - B[cur, c0, _Q1]) / d1
+            u_lo, u_hi = max(u_lo, min(ua, ub)), min(u_hi, max(ua, ub))
+        if u_lo > u_hi:
+            continue
+        t, u = _segment_vs_corners(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], B[r_e, c_e, _P0],
+                                   B[r_e, c_e, _P2], u_lo, u_hi, span, cos_span)
+        if a0 + t < best:
+            best = a0 + t
+            span, cos_span = best - a0, math.cos(best - a0)
+            bq0 = B[cur, c0, _Q0] + u * (B[r_e, c_e, _Q0] - B[cur, c0, _Q0])
+            bq1 = B[cur, c0, _Q1] + u * (B[r_e, c_e, _Q1] - B[cur, c0, _Q1])
+            bq2 = B[cur, c0, _Q2] + u * (B[r_e, c_e, _Q2] - B[cur, c0, _Q2])
+    # (iv) the triangles (00, 01, 11) and (00, 11, 10): cross-sections in the side planes
+    if B[nxt, c0 + 1, _OK] == 0.0:
+        return False, best, span, cos_span, bq0, bq1, bq2
+    for tri in range(2):
+        rb, cb = (cur, c0 + 1) if tri == 0 else (nxt, c0 + 1)
+        rcc, ccc = (nxt, c0 + 1) if tri == 0 else (nxt, c0)
+        if B[rb, cb, _OK] == 0.0 or B[rcc, ccc, _OK] == 0.0:
+            continue
+        lo_side = min(B[cur, c0, _Q1], min(B[rb, cb, _Q1], B[rcc, ccc, _Q1]))
+        hi_side = max(B[cur, c0, _Q1], max(B[rb, cb, _Q1], B[rcc, ccc, _Q1]))
+        for face in range(2):
+            s = -half_w if face == 0 else half_w
+            if s < lo_side or s > hi_side:
+                continue
+            if not _reachable(B, cur, c0, rb, cb, rcc, ccc, 3, z_max, r_max, span):
+                break
+            t, w0, w1, w2 = _triangle_section(chain, at, reach, B, cur, c0, rb, cb, rcc, ccc, s, span, cos_span)
+            if a0 + t < best:
+                best = a0 + t
+                span, cos_span = best - a0, math.cos(best - a0)
+                bq0, bq1, bq2 = w0, w1, w2
+    return False, best, span, cos_span, bq0, bq1, bq2
+
+
+@numba.njit(cache=True, nogil=True)
 def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     """Algorithm 2 for flipper k: (angle rad, flag CONTACT / AT_LIMIT, point_found).
 
@@ -355,17 +467,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
         return math.nan, FREE, False
     if hit > 0:
         return a0, CONTACT, True
-    # the chain's radii (and squared, in `reach`); the profile's inner radius and largest |z|
-    r_in2 = math.inf
-    z_max = 0.0
-    for i in range(nc):
-        at[i] = math.sqrt(chain[i, 0] ** 2 + chain[i, 1] ** 2)
-        reach[i] = at[i] * at[i]
-        z_max = max(z_max, chain[i, 1])
-    for i in range(nc - 1):
-        ex, ez = chain[i + 1, 0] - chain[i, 0], chain[i + 1, 1] - chain[i, 1]
-        u = min(max(-(chain[i, 0] * ex + chain[i, 1] * ez) / (ex * ex + ez * ez), 0.0), 1.0)
-        r_in2 = min(r_in2, (chain[i, 0] + u * ex) ** 2 + (chain[i, 1] + u * ez) ** 2)
+    r_in2, z_max = _chain_radii(chain, at, reach)
     r_max = at[0]
     r_max2 = r_max * r_max
     ca, sa = math.cos(a0), math.sin(a0)
@@ -399,6 +501,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     je = min(cols - 1, int(math.floor(fx + rc)))
     if i1 < i0 or je < jb:
         return a_hi, AT_LIMIT, False
+    prof = (a0, half_w, r_max, r_max2, r_in2, z_max)
     rows_buf = np.empty((2, je - jb + 2, 9))  # rows i and i + 1 of the window (one spare column)
     for r in range(2):
         for c in range(rows_buf.shape[1]):
@@ -422,82 +525,11 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
             c0 = j - jb
             if B[cur, c0, _OK] == 0.0:
                 continue
-            # (i) the vertex against the profile's boundary (|y| <= w/2)
-            if B[cur, c0, _SIDE] == 0.0 and B[cur, c0, _RHO] < r_max:
-                rho2 = B[cur, c0, _RHO] * B[cur, c0, _RHO]
-                if rho2 <= r_in2 or _inside(chain, B[cur, c0, _P0], B[cur, c0, _P2]):
-                    vertex[0], vertex[1], vertex[2] = _to_world(Af, cf, B[cur, c0, _Q0], B[cur, c0, _Q1], B[cur, c0, _Q2])
-                    return a0, CONTACT, True
-                if _reachable(B, cur, c0, cur, c0, cur, c0, 1, z_max, r_max, span):
-                    t = _point_vs_profile(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], rho2, span, cos_span)
-                    if a0 + t < best:
-                        best = a0 + t
-                        span, cos_span = best - a0, math.cos(best - a0)
-                        bq0, bq1, bq2 = B[cur, c0, _Q0], B[cur, c0, _Q1], B[cur, c0, _Q2]
-            # the edges 00-01, 00-10, 00-11
-            for e in range(3):
-                r_e = cur if e == 0 else nxt
-                c_e = c0 if e == 1 else c0 + 1
-                if B[r_e, c_e, _OK] == 0.0 or (B[cur, c0, _SIDE] == B[r_e, c_e, _SIDE] and B[cur, c0, _SIDE] != 0.0):
-                    continue  # unknown, or beside the width's slab
-                if not _reachable(B, cur, c0, r_e, c_e, r_e, c_e, 2, z_max, r_max, span):
-                    continue
-                # (ii) crossings of the side planes against the profile's boundary
-                for face in range(2):
-                    s = -half_w if face == 0 else half_w
-                    da, db = B[cur, c0, _Q1] - s, B[r_e, c_e, _Q1] - s
-                    if (da < 0.0) == (db < 0.0) or da == db:
-                        continue
-                    u = da / (da - db)
-                    x0 = B[cur, c0, _P0] + u * (B[r_e, c_e, _P0] - B[cur, c0, _P0])
-                    x2 = B[cur, c0, _P2] + u * (B[r_e, c_e, _P2] - B[cur, c0, _P2])
-                    rho2 = x0 * x0 + x2 * x2
-                    if rho2 >= r_max2 or rho2 <= r_in2:
-                        continue  # beyond the tip, or inside at every angle (then overlapping at the start)
-                    t = _point_vs_profile(chain, at, reach, x0, x2, rho2, span, cos_span)
-                    if a0 + t < best:
-                        best = a0 + t
-                        span, cos_span = best - a0, math.cos(best - a0)
-                        bq0 = B[cur, c0, _Q0] + u * (B[r_e, c_e, _Q0] - B[cur, c0, _Q0])
-                        bq1 = s
-                        bq2 = B[cur, c0, _Q2] + u * (B[r_e, c_e, _Q2] - B[cur, c0, _Q2])
-                # (iii) the part with |y| <= w/2 against the extrusion edges
-                u_lo, u_hi = 0.0, 1.0
-                d1 = B[r_e, c_e, _Q1] - B[cur, c0, _Q1]
-                if d1 != 0.0:
-                    ua, ub = (-half_w - B[cur, c0, _Q1]) / d1, (half_w - B[cur, c0, _Q1]) / d1
-                    u_lo, u_hi = max(u_lo, min(ua, ub)), min(u_hi, max(ua, ub))
-                if u_lo > u_hi:
-                    continue
-                t, u = _segment_vs_corners(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], B[r_e, c_e, _P0],
-                                           B[r_e, c_e, _P2], u_lo, u_hi, span, cos_span)
-                if a0 + t < best:
-                    best = a0 + t
-                    span, cos_span = best - a0, math.cos(best - a0)
-                    bq0 = B[cur, c0, _Q0] + u * (B[r_e, c_e, _Q0] - B[cur, c0, _Q0])
-                    bq1 = B[cur, c0, _Q1] + u * (B[r_e, c_e, _Q1] - B[cur, c0, _Q1])
-                    bq2 = B[cur, c0, _Q2] + u * (B[r_e, c_e, _Q2] - B[cur, c0, _Q2])
-            # (iv) the triangles (00, 01, 11) and (00, 11, 10): cross-sections in the side planes
-            if B[nxt, c0 + 1, _OK] == 0.0:
-                continue
-            for tri in range(2):
-                rb, cb = (cur, c0 + 1) if tri == 0 else (nxt, c0 + 1)
-                rcc, ccc = (nxt, c0 + 1) if tri == 0 else (nxt, c0)
-                if B[rb, cb, _OK] == 0.0 or B[rcc, ccc, _OK] == 0.0:
-                    continue
-                lo_side = min(B[cur, c0, _Q1], min(B[rb, cb, _Q1], B[rcc, ccc, _Q1]))
-                hi_side = max(B[cur, c0, _Q1], max(B[rb, cb, _Q1], B[rcc, ccc, _Q1]))
-                for face in range(2):
-                    s = -half_w if face == 0 else half_w
-                    if s < lo_side or s > hi_side:
-                        continue
-                    if not _reachable(B, cur, c0, rb, cb, rcc, ccc, 3, z_max, r_max, span):
-                        break
-                    t, w0, w1, w2 = _triangle_section(chain, at, reach, B, cur, c0, rb, cb, rcc, ccc, s, span, cos_span)
-                    if a0 + t < best:
-                        best = a0 + t
-                        span, cos_span = best - a0, math.cos(best - a0)
-                        bq0, bq1, bq2 = w0, w1, w2
+            at_start, best, span, cos_span, bq0, bq1, bq2 = _cell_candidates(
+                chain, at, reach, B, cur, nxt, c0, prof, (best, span, cos_span, bq0, bq1, bq2))
+            if at_start:
+                vertex[0], vertex[1], vertex[2] = _to_world(Af, cf, B[cur, c0, _Q0], B[cur, c0, _Q1], B[cur, c0, _Q2])
+                return a0, CONTACT, True
     if bq0 != bq0:
         return a_hi, AT_LIMIT, False
     vertex[0], vertex[1], vertex[2] = _to_world(Af, cf, bq0, bq1, bq2)
