@@ -162,6 +162,7 @@ class AssessOptions:
             raise InputError(f"unknown option(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
         return cls(**values)
 
+
 def check_options(options):
     """``options`` as `AssessOptions`: None gives the defaults, a dict its fields (unknown keys
     refused by name); anything else raises `InputError`."""
@@ -173,10 +174,12 @@ def check_options(options):
         raise InputError(f"options must be an AssessOptions or a dict of its fields, got {type(options).__name__}")
     return options
 
+
 def friction_for(robot, options) -> float:
     """The Coulomb coefficient of one call: ``options.friction`` when set, else the robot's own
     (`tracktrav.robot.RobotModel.friction`); both were checked where they were made."""
     return float(options.friction if options.friction is not None else robot.friction)
+
 
 def weights_for(robot, options) -> tuple[float, float, float]:
     """The weights (o_r, o_p, o_y) of O for one call: ``options.weights`` when set, else the robot's

@@ -208,6 +208,7 @@ class RobotModel:
             corners.append(np.hypot(abs(f.pivot[0]) + f.length + f.radius_tip, abs(f.pivot[1]) + f.width / 2))
         return float(max(corners))
 
+
 def check_robot(robot):
     """Return ``robot`` if it is a `tracktrav.RobotModel`, else raise `InputError` naming its type."""
     if not isinstance(robot, RobotModel):

@@ -220,6 +220,7 @@ class Terrain(GridExtent):
 
         save_terrain(self, path)
 
+
 def check_terrain(terrain, name: str = "terrain"):
     """Return ``terrain`` if it is a `tracktrav.Terrain`, else raise `InputError` naming its type."""
     if not isinstance(terrain, Terrain):
