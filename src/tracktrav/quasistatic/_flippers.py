@@ -470,6 +470,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     r_in2, z_max = _chain_radii(chain, at, reach)
     r_max = at[0]
     r_max2 = r_max * r_max
+    prof = (a0, half_w, r_max, r_max2, r_in2, z_max)  # the profile, for `_cell_candidates`
     ca, sa = math.cos(a0), math.sin(a0)
     best = a_hi
     span = best - a0
@@ -501,7 +502,6 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     je = min(cols - 1, int(math.floor(fx + rc)))
     if i1 < i0 or je < jb:
         return a_hi, AT_LIMIT, False
-    prof = (a0, half_w, r_max, r_max2, r_in2, z_max)
     rows_buf = np.empty((2, je - jb + 2, 9))  # rows i and i + 1 of the window (one spare column)
     for r in range(2):
         for c in range(rows_buf.shape[1]):

@@ -22,6 +22,20 @@ MAX_COORDINATE = 1e9  # m; UTM northings are < 1e7 m
 MIN_RESOLUTION, MAX_RESOLUTION = 1e-4, 1e4  # m per cell
 
 
+def grid_bounds(shape, origin, resolution: float) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) of the cell centres of a (rows, cols) grid whose cell [0, 0]
+    centre is ``origin`` (x, y), metres."""
+    rows, cols = shape
+    x0, y0 = origin
+    return (x0, x0 + (cols - 1) * resolution, y0, y0 + (rows - 1) * resolution)
+
+
+def grid_size(shape, origin, resolution: float) -> tuple[float, float]:
+    """(size_x, size_y) spanned by the cell centres of the grid of `grid_bounds`, metres."""
+    x_min, x_max, y_min, y_max = grid_bounds(shape, origin, resolution)
+    return (x_max - x_min, y_max - y_min)
+
+
 class GridExtent:
     """The extent of a regular grid, for a class with ``shape`` (rows, cols), ``origin`` (x, y of
     the centre of cell [0, 0], metres) and ``resolution`` (metres per cell): `Terrain`, and the
@@ -30,15 +44,12 @@ class GridExtent:
     @property
     def bounds(self) -> tuple[float, float, float, float]:
         """(x_min, x_max, y_min, y_max) of the cell centres, metres."""
-        rows, cols = self.shape
-        x0, y0 = self.origin
-        return (x0, x0 + (cols - 1) * self.resolution, y0, y0 + (rows - 1) * self.resolution)
+        return grid_bounds(self.shape, self.origin, self.resolution)
 
     @property
     def size(self) -> tuple[float, float]:
         """(size_x, size_y) spanned by the cell centres, metres."""
-        x_min, x_max, y_min, y_max = self.bounds
-        return (x_max - x_min, y_max - y_min)
+        return grid_size(self.shape, self.origin, self.resolution)
 
 
 @dataclass(frozen=True, eq=False)
