@@ -344,7 +344,8 @@ def _chain_radii(chain, at, reach):
     return r_in2, z_max
 
 
-@numba.njit(cache=True, nogil=True)
+# inlined (numba IR): as a call per cell, Algorithm 2 took 12-14 % longer (51 against 45 us per state)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _cell_candidates(chain, at, reach, B, cur, nxt, c0, prof, found):
     """Algorithm 2's candidates of one DEM cell (`first_contact`'s (i)-(iv)): its vertex 00 (row
     ``cur``, column ``c0`` of the row buffer ``B``), the edges 00-01, 00-10, 00-11 and the
