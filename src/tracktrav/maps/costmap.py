@@ -15,13 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._typing import ArrayLike, PathLike, Triple
-from .._checks import check_memory, check_method, check_options, check_robot, check_terrain
+from .._checks import check_memory, check_method
 from ..errors import InputError
-from ..options import AssessOptions
+from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
-from ..robot.model import RobotModel
-from ..terrain.dem import Terrain
-from . import _batch
+from ..robot.model import RobotModel, check_robot
+from ..terrain.dem import Terrain, check_terrain
+from ..pipeline import assess_many  # (it imports a stabiliser only when one is called)
 from .checkpoint import Checkpoint, run_fingerprint
 from .grid import check_count, check_known_ground, map_grid, yaw_headings
 from .scoring import CostScales, check_cost_scales, combined_cost
@@ -82,8 +82,22 @@ def aggregate(layers: dict[str, np.ndarray], valid: np.ndarray, yaws: np.ndarray
     return out
 
 
+class YawLayers:
+    """The yaw count and the layer names of a map, for a class with ``yaws`` (n_yaw,) rad and
+    ``flipper_names``: `CostMap`, and the site map on disk (`maps.store.SiteMap`)."""
+
+    @property
+    def n_yaw(self) -> int:
+        return len(self.yaws)
+
+    @property
+    def layer_names(self) -> tuple[str, ...]:
+        """The per-yaw float layers, in order."""
+        return layer_names(self.flipper_names)
+
+
 @dataclass(frozen=True, eq=False)
-class CostMap:
+class CostMap(YawLayers):
     """Layers over (yaw, row, col) sharing one geometry, and their summaries over yaw.
 
     Map cell (r, c) has its centre at world ``(origin[0] + c * resolution, origin[1] + r * resolution)``
@@ -142,15 +156,6 @@ class CostMap:
         """(rows, cols) of the map."""
         return tuple(self.fits.shape)
 
-    @property
-    def n_yaw(self) -> int:
-        return len(self.yaws)
-
-    @property
-    def layer_names(self) -> tuple[str, ...]:
-        """The per-yaw float layers, in order."""
-        return layer_names(self.flipper_names)
-
     def xy_grid(self) -> tuple[np.ndarray, np.ndarray]:
         """World (x, y) of every map cell centre, each (rows, cols), metres."""
         rows, cols = self.shape
@@ -191,15 +196,9 @@ class CostMap:
              cols: tuple[int, int] | None = None) -> "CostMap":
         """Read a map written by `CostMap.save` (`.npz`), or map rows [r0, r1) x columns [c0, c1) of a
         `.zarr` site map (`maps.store.SiteMap.read`: only that window's chunks are read)."""
-        from .store import SiteMap, is_store
-
-        if is_store(path):
-            return SiteMap(path).read(rows, cols)
-        if rows is not None or cols is not None:
-            raise InputError("rows= and cols= read a window of a .zarr site map; a .npz map is read whole")
         from .io import load_costmap
 
-        return load_costmap(path)
+        return load_costmap(path, rows, cols)
 
 
 def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_rows,
@@ -284,27 +283,10 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
     grid = map_grid(terrain, robot, stride, options)
     check_known_ground(terrain, robot, grid)
 
-    n_yaw, (rows, cols) = len(yaw_list), grid.shape
-    names = layer_names(f.name for f in robot.flippers)
-    # the layers, the masks and the batch of states of one chunk of rows, float64
-    check_memory(n_yaw * rows * cols * (len(names) + 4) * 8 * 2, f"a {rows} x {cols} map x {n_yaw} yaws",
-                 "use a larger --stride or fewer --yaws")
-    layers = {n: np.full((n_yaw, rows, cols), np.nan) for n in names}
-    valid = np.zeros((n_yaw, rows, cols), bool)
-    fits = grid.fits
-    reason_code = np.where(fits, 0, 1)[None].repeat(n_yaw, axis=0).astype(np.int16)
-    reasons = [REASON_VALID, REASON_NO_FIT]
-    done = np.zeros(rows, bool)
-    fingerprint = run_fingerprint(terrain, robot, n_yaw, grid.stride, method, options)
-    if checkpoint is not None:
-        saved = checkpoint.load(fingerprint)
-        if saved is not None:
-            done = saved["done"]
-            reasons = saved["reasons"]
-            valid[:, done] = saved["valid"][:, done]
-            reason_code[:, done] = saved["reason_code"][:, done]
-            for n in names:
-                layers[n][:, done] = saved["layers"][n][:, done]
+    n_yaw = len(yaw_list)
+    # (the inputs' digest only where a checkpoint keeps it)
+    fingerprint = None if checkpoint is None else run_fingerprint(terrain, robot, n_yaw, grid.stride, method, options)
+    layers, valid, reason_code, reasons, done = _empty_or_resumed(robot, grid, n_yaw, checkpoint, fingerprint)
 
     (c0, c1) = grid.cols_fit
     n_cols = c1 - c0 + 1
@@ -315,7 +297,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
     with ProgressBar(total, f"{method} map (states)", bool(progress) and total > 0) as bar:
         for a, b in chunks:
             states = grid.states(a, b, yaw_list)
-            batch = _batch.run_batch(terrain, robot, states, method=method, options=options, workers=workers)
+            batch = assess_many(terrain, robot, states, method=method, options=options, workers=workers)
             _store(batch, (a, b), (c0, c1 + 1), n_yaw, robot, layers, valid, reason_code, reasons, reason_index)
             done[a:b] = True
             if checkpoint is not None:
@@ -323,8 +305,33 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
             bar.update(len(states))
     return CostMap(yaws=yaw_list, resolution=grid.resolution, origin=grid.origin, stride=grid.stride,
                    method=method, robot=robot.name, flipper_names=tuple(f.name for f in robot.flippers),
-                   layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=fits,
+                   layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=grid.fits,
                    cost_scales=scales)
+
+
+def _empty_or_resumed(robot, grid, n_yaw, checkpoint, fingerprint):
+    """The arrays a map fills: layers {name: (n_yaw, rows, cols) float}, valid (n_yaw, rows, cols),
+    reason_code (int16, alike) with its reasons, and done (rows,) bool; empty (NaN, the cells where
+    the robot does not fit so coded), or as far as ``checkpoint`` holds the run ``fingerprint``."""
+    rows, cols = grid.shape
+    names = layer_names(f.name for f in robot.flippers)
+    # the layers, the masks and the batch of states of one chunk of rows, float64
+    check_memory(n_yaw * rows * cols * (len(names) + 4) * 8 * 2, f"a {rows} x {cols} map x {n_yaw} yaws",
+                 "use a larger --stride or fewer --yaws")
+    layers = {n: np.full((n_yaw, rows, cols), np.nan) for n in names}
+    valid = np.zeros((n_yaw, rows, cols), bool)
+    reason_code = np.where(grid.fits, 0, 1)[None].repeat(n_yaw, axis=0).astype(np.int16)
+    reasons = [REASON_VALID, REASON_NO_FIT]
+    done = np.zeros(rows, bool)
+    saved = checkpoint.load(fingerprint) if checkpoint is not None else None
+    if saved is not None:
+        done = saved["done"]
+        reasons = saved["reasons"]
+        valid[:, done] = saved["valid"][:, done]
+        reason_code[:, done] = saved["reason_code"][:, done]
+        for n in names:
+            layers[n][:, done] = saved["layers"][n][:, done]
+    return layers, valid, reason_code, reasons, done
 
 
 def _store(batch, row_span, col_span, n_yaw, robot, layers, valid, reason_code, reasons, reason_index):

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._typing import PathLike
 from ..errors import InputError, require
-from .costmap import REASON_NO_FIT, REASON_VALID, CostMap, aggregate, layer_names
+from .costmap import REASON_NO_FIT, REASON_VALID, CostMap, YawLayers, aggregate
 from .scoring import CostScales
 
 FORMAT = "tracktrav-sitemap-1"
@@ -41,8 +41,10 @@ def _zarr():
 
 
 def is_store(path: PathLike) -> bool:
-    """Whether ``path`` names a site-map store (a ``.zarr`` folder or name)."""
-    return Path(path).suffix.lower() == ".zarr"
+    """Whether ``path`` names a site-map store (a ``.zarr`` folder or name: `maps.io.SITE_MAP`)."""
+    from .io import SITE_MAP
+
+    return Path(path).suffix.lower() in SITE_MAP.suffixes
 
 
 def _read_attrs(path: Path) -> dict:
@@ -161,7 +163,7 @@ class SiteStore:
         done[a, b] = int(done[a, b]) + 1
 
 
-class SiteMap:
+class SiteMap(YawLayers):
     """A site map on disk, read lazily: `read` loads a window of cells as a `CostMap`.
 
     Attributes
@@ -189,21 +191,9 @@ class SiteMap:
         self.reasons = tuple(a["reasons"])
 
     @property
-    def n_yaw(self) -> int:
-        return len(self.yaws)
-
-    @property
-    def layer_names(self) -> tuple[str, ...]:
-        return layer_names(self.flipper_names)
-
-    @property
     def tiles_done(self) -> np.ndarray:
         """(tile rows, tile columns) int: times each tile was written."""
         return np.asarray(self.group["tiles_done"][...])
-
-    @property
-    def complete(self) -> bool:
-        return bool((self.tiles_done > 0).all())
 
     def _span(self, span, n, what):
         if span is None:

@@ -36,8 +36,24 @@ def grid_size(shape, origin, resolution: float) -> tuple[float, float]:
     return (x_max - x_min, y_max - y_min)
 
 
+class GridExtent:
+    """The extent of a regular grid, for a class with ``shape`` (rows, cols), ``origin`` (x, y of
+    the centre of cell [0, 0], metres) and ``resolution`` (metres per cell): `Terrain`, and the
+    site maps' `DemGeometry` (a DEM's grid without its heights)."""
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, x_max, y_min, y_max) of the cell centres, metres."""
+        return grid_bounds(self.shape, self.origin, self.resolution)
+
+    @property
+    def size(self) -> tuple[float, float]:
+        """(size_x, size_y) spanned by the cell centres, metres."""
+        return grid_size(self.shape, self.origin, self.resolution)
+
+
 @dataclass(frozen=True, eq=False)
-class Terrain:
+class Terrain(GridExtent):
     """A DEM on a regular grid.
 
     Parameters
@@ -100,16 +116,6 @@ class Terrain:
     def shape(self) -> tuple[int, int]:
         """(rows, cols) of the grid."""
         return self.heights.shape
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        """(x_min, x_max, y_min, y_max) of the cell centres, metres."""
-        return grid_bounds(self.shape, self.origin, self.resolution)
-
-    @property
-    def size(self) -> tuple[float, float]:
-        """(size_x, size_y) spanned by the cell centres, metres."""
-        return grid_size(self.shape, self.origin, self.resolution)
 
     @property
     def unknown_fraction(self) -> float:
@@ -224,3 +230,10 @@ class Terrain:
         from .io import save_terrain
 
         save_terrain(self, path)
+
+
+def check_terrain(terrain, name: str = "terrain"):
+    """Return ``terrain`` if it is a `tracktrav.Terrain`, else raise `InputError` naming its type."""
+    if not isinstance(terrain, Terrain):
+        raise InputError(f"{name} must be a tracktrav Terrain, got {type(terrain).__name__}")
+    return terrain
