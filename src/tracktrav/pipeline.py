@@ -23,6 +23,7 @@ from .options import AssessOptions
 from .progress import ProgressBar
 from .result import BATCH_FIELDS, Assessment, BatchAssessment, StableState
 from .robot.model import RobotModel
+from .status import Status
 from .terrain.dem import Terrain
 
 def _check_inputs(terrain, robot, method, options) -> AssessOptions:
@@ -61,7 +62,7 @@ def assess(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float, 
     x, y, yaw = check_state(x, y, yaw)
     t0 = time.perf_counter()
     state = _stable_state(terrain, robot, x, y, yaw, method, options)
-    if method == "quasistatic" and state.status == "slides" and options.slides == "physics":
+    if method == "quasistatic" and state.status == Status.SLIDES and options.slides == "physics":
         a = _hand_over(terrain, robot, x, y, yaw, options, t0)
     else:
         a = assessment_from_state(state, robot, options, method, (x, y, yaw), t0)
@@ -131,8 +132,8 @@ def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOpti
     t3 = time.perf_counter()
     A = float(stability.A) if stability is not None else float("nan")
     status, reason = s.status, s.reason
-    if status == "rest" and A > 1.0:
-        status, reason = "tipped_over", "tipped over: the centre of mass is outside the support polygon (A > 1)"
+    if status == Status.REST and A > 1.0:
+        status, reason = Status.TIPPED_OVER, "tipped over: the centre of mass is outside the support polygon (A > 1)"
     timings = dict(s.timings)
     timings.update(G=(t1 - t0) * 1e3, O=(t2 - t1) * 1e3, A=(t3 - t2) * 1e3,
                    total=(t3 - (t_start if t_start is not None else t0)) * 1e3)
@@ -262,13 +263,13 @@ def _batch_quasistatic(terrain, robot, states, options) -> BatchAssessment:
     batch.flipper_angles[:] = b.flipper_angles
     batch.flipper_in_contact[:] = (b.flipper_flag == 1) & has[:, None]
     batch.flipper_at_limit[:] = (b.flipper_flag == 2) & has[:, None]
-    batch.converged[:] = np.array([s != "not_converged" for s in status], dtype=bool) & has
+    batch.converged[:] = np.array([s != Status.NOT_CONVERGED for s in status], dtype=bool) & has
     batch.steps[:] = b.steps
     batch.valid[:] = has
     batch.reason = b.reason
     batch.status = status
     batch.contacts = [c if h else np.zeros((0, 3)) for c, h in zip(b.contacts, has)]
-    slides = np.nonzero(np.array([s == "slides" for s in status], dtype=bool))[0]
+    slides = np.nonzero(np.array([s == Status.SLIDES for s in status], dtype=bool))[0]
     if options.slides == "physics" and len(slides):  # hand them over: the physics from the quasi-static pose
         from dataclasses import replace
 

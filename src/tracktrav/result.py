@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .status import Status
+
 
 def _deg(a) -> float:
     return float(np.degrees(a))
@@ -27,16 +29,18 @@ def json_ready(value):
 #: a roll or pitch past this (rad) is a robot that turned over, for both stabilisers.
 TIP_ANGLE = math.radians(75.0)
 
-#: what became of a prescribed state (`Assessment.status`); anything but "rest" is not traversable.
-STATUSES = {
-    "rest": "the robot came to rest",
-    "not_converged": "the stabiliser reached its step cap before the robot was at rest",
-    "tipped_over": "the robot turned past 75 deg of roll or pitch, or its centre of mass left the support polygon",
-    "left_terrain": "a part of the robot left the known terrain during the solve",
-    "slides": ("quasi-static: the contacts cannot hold the robot at the prescribed (x, y, yaw) with the robot's "
-               "friction; it would slide or turn (the reason gives the force and moment the pin would have had to "
-               "supply, and the friction)"),
+_DESCRIPTIONS = {
+    Status.REST: "the robot came to rest",
+    Status.NOT_CONVERGED: "the stabiliser reached its step cap before the robot was at rest",
+    Status.TIPPED_OVER: "the robot turned past 75 deg of roll or pitch, or its centre of mass left the support polygon",
+    Status.LEFT_TERRAIN: "a part of the robot left the known terrain during the solve",
+    Status.SLIDES: ("quasi-static: the contacts cannot hold the robot at the prescribed (x, y, yaw) with the robot's "
+                    "friction; it would slide or turn (the reason gives the force and moment the pin would have had "
+                    "to supply, and the friction)"),
 }
+#: what became of a prescribed state (`Assessment.status`), one entry per `Status` but `Status.INVALID`
+#: (a row that was never assessed); anything but "rest" is not traversable.
+STATUSES = {s: _DESCRIPTIONS[s] for s in Status if s is not Status.INVALID}
 
 
 @dataclass
@@ -84,7 +88,7 @@ class StableState(Pose):
     vicinity: object
     converged: bool
     steps: int
-    status: str = "rest"
+    status: Status = Status.REST
     reason: str = ""
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     timings: dict = field(default_factory=dict)
@@ -152,7 +156,7 @@ class Assessment(Pose):
     timings: dict[str, float] = field(default_factory=dict)
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     stages: tuple = ()
-    status: str = "rest"
+    status: Status = Status.REST
     reason: str = ""
     spread: float = float("nan")
     handed_over: bool = False
@@ -259,7 +263,7 @@ class BatchAssessment:
                    bogie_angles=nan(n, n_bogies), com=nan(n, 3), converged=np.zeros(n, bool),
                    steps=np.zeros(n, np.int64), valid=np.zeros(n, bool), reason=["not computed"] * n,
                    contacts=[np.zeros((0, 3)) for _ in range(n)], drift_modelled=drift_modelled,
-                   status=["invalid"] * n, handed_over=np.zeros(n, bool))
+                   status=[Status.INVALID] * n, handed_over=np.zeros(n, bool))
 
     def set_row(self, i: int, a: Assessment) -> None:
         """Store one `Assessment` as row ``i``."""
@@ -272,7 +276,7 @@ class BatchAssessment:
         self.com[i] = a.com
         self.converged[i] = a.converged
         self.steps[i] = a.steps
-        self.valid[i] = a.status != "left_terrain"  # a robot off the terrain has no costs to trust
+        self.valid[i] = a.status != Status.LEFT_TERRAIN  # a robot off the terrain has no costs to trust
         self.reason[i] = a.reason
         self.status[i] = a.status
         self.handed_over[i] = a.handed_over

@@ -30,6 +30,7 @@ from .._checks import (check_finite_float, check_memory, check_method, check_opt
 from ..errors import InputError
 from ..options import AssessOptions
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from . import _batch
 from .grid import check_count, margin_cells
@@ -280,7 +281,7 @@ def candidate_arcs(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw:
     n, m = states.shape[:2]
     batch = _batch.run_batch(terrain, robot, states.reshape(-1, 3), method=method, options=options, workers=workers)
     has = np.asarray(batch.valid, bool).reshape(n, m)  # a stable state with values (any status)
-    ok = has & np.array([s == "rest" for s in batch.status], dtype=bool).reshape(n, m)  # traversable
+    ok = has & np.array([s == Status.REST for s in batch.status], dtype=bool).reshape(n, m)  # traversable
 
     def grid(values):
         return np.where(has, np.asarray(values, dtype=float).reshape(n, m), np.nan)

@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..options import AssessOptions
 from ..progress import ProgressBar
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from . import _batch
 from .checkpoint import Checkpoint, run_fingerprint
@@ -334,7 +335,7 @@ def _store(batch, row_span, col_span, n_yaw, robot, layers, valid, reason_code, 
     has = np.asarray(batch.valid, bool)  # a stable state with values (any status)
     # traversable: at rest; a robot that tipped or did not come to rest keeps its values (its A shows
     # why) but is not valid, and its reason names the status
-    ok = has & np.array([s == "rest" for s in batch.status], dtype=bool)
+    ok = has & np.array([s == Status.REST for s in batch.status], dtype=bool)
 
     def put(target, values):
         values = np.where(has, np.asarray(values, dtype=float), np.nan)

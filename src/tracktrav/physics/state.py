@@ -13,6 +13,7 @@ from ..options import AssessOptions
 from ..result import TIP_ANGLE, Pose, StableState
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from ..transforms import matrix_from_quat, rpy_from_matrix, wrap_angle
 from .articulate import articulate
@@ -144,18 +145,18 @@ def _quasistatic_start(terrain, robot, x, y, yaw, options, patch):
 FALL_DEPTH = 0.3
 
 
-def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_patch: str) -> tuple[str, str]:
-    """(status, reason) of a physics settle (see `tracktrav.result.STATUSES`)."""
+def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_patch: str) -> tuple[Status, str]:
+    """(status, reason) of a physics settle (`tracktrav.status.Status`)."""
     if off_patch:
-        return "left_terrain", f"left the terrain: {off_patch}"
+        return Status.LEFT_TERRAIN, f"left the terrain: {off_patch}"
     if max(abs(roll), abs(pitch)) > TIP_ANGLE:
-        return "tipped_over", (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
+        return Status.TIPPED_OVER, (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
                                f"(limit {np.degrees(TIP_ANGLE):.0f} deg)")
     if z < float(np.nanmin(terrain.heights)) - FALL_DEPTH:
-        return "left_terrain", f"left the terrain: the base fell to z = {z:.2f} m, below the known ground"
+        return Status.LEFT_TERRAIN, f"left the terrain: the base fell to z = {z:.2f} m, below the known ground"
     if not settled.converged:
-        return "not_converged", f"not converged: still moving after {settled.steps} steps (the cap)"
-    return "rest", ""
+        return Status.NOT_CONVERGED, f"not converged: still moving after {settled.steps} steps (the cap)"
+    return Status.REST, ""
 
 
 def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:

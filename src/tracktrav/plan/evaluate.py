@@ -23,6 +23,7 @@ import numpy as np
 
 from ..options import AssessOptions
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from .weights import PlanWeights
 
@@ -192,13 +193,13 @@ class StateEvaluator:
         chassis = np.zeros(len(states), bool)
         if finite.any():
             chassis[finite] = chassis_contacts(self.robot, [contacts[i] for i in np.flatnonzero(finite)], pose[finite])
-        rest = np.array([s == "rest" for s in status], bool)
+        rest = np.array([s == Status.REST for s in status], bool)
         with np.errstate(invalid="ignore"):
             touches = chassis | (G <= 0)
             tips = A >= 1.0
             near = ~tips & (A >= self.a_limit)
         for i in np.flatnonzero(rest & tips):
-            status[i], reason[i] = "tipped_over", "tipped over: A >= 1"
+            status[i], reason[i] = Status.TIPPED_OVER, "tipped over: A >= 1"
         for i in np.flatnonzero(rest & near):
             reason[i] = f"A >= {self.a_limit:g}: too near tipping over (the plan's A limit)"
         for i in np.flatnonzero(rest & ~tips & touches):

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..status import Status
 from .path import Path
 
 #: default tolerances: degrees of roll and pitch, A, metres of G
@@ -50,8 +51,8 @@ def verify_path(terrain, robot, path: Path, *, method: str = "physics", angle_to
     d_z = np.abs(b.z - path.pose[:, 2])
     d_a = np.abs(b.A - path.A)
     d_g = np.abs(b.G - path.G)
-    rest_other = np.array([s == "rest" for s in b.status]) & ~(b.A >= 1.0)
-    rest_plan = np.array([s == "rest" for s in path.status])
+    rest_other = np.array([s == Status.REST for s in b.status]) & ~(b.A >= 1.0)
+    rest_plan = np.array([s == Status.REST for s in path.status])
     items = []
     for w in range(len(path)):
         why = []

@@ -32,10 +32,8 @@ from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, start_pose,
 #: a sample, vertex or hull corner within this gap (m) of the terrain at the end is a contact.
 CONTACT_GAP = 1e-3
 
-#: status codes of a state (`STATUS_NAMES` gives the public names)
+#: status codes of a state (`tracktrav.quasistatic.solver.STATUS_OF_CODE` gives the public `Status`)
 S_REST, S_NOT_CONVERGED, S_TIPPED, S_LEFT_TERRAIN, S_OFF_MAP, S_UNKNOWN, S_NON_FINITE, S_SLIDES = range(8)
-STATUS_NAMES = ("rest", "not_converged", "tipped_over", "left_terrain", "off_map", "unknown_terrain",
-                "non_finite", "slides")
 
 # columns of the float output per state
 # (PIN_FORCE, PIN_MOMENT: what the pin would still have to supply where the contacts cannot hold

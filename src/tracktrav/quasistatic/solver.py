@@ -23,13 +23,14 @@ from ..result import TIP_ANGLE, StableState
 from ..robot.compiled import CompiledRobot, compile_robot
 from ..robot.geometry import body_poses
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from ..terrain.surface import FOOTPRINT_OFF_MAP, FOOTPRINT_REASONS, FOOTPRINT_UNKNOWN, grid_of
 from ..transforms import matrix_from_rpy
 from . import _kernel as K
 
 METHOD = "quasistatic"
-#: cap on the support solve's QP steps (past it: status "not_converged").
+#: cap on the support solve's QP steps (past it: `Status.NOT_CONVERGED`).
 MAX_ITER = 60
 #: contacts kept per state by `stable_states` (a state on flat ground has about 110).
 MAX_CONTACTS = 256
@@ -56,9 +57,11 @@ REASONS = {
 RESULTS = (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED, K.S_LEFT_TERRAIN, K.S_SLIDES)
 #: the kernel statuses with a pose (z, roll, pitch, costs)
 POSED = (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED, K.S_SLIDES)
-#: public names of the result statuses (`tracktrav.result.STATUSES`)
-NAMES = {K.S_REST: "rest", K.S_NOT_CONVERGED: "not_converged", K.S_TIPPED: "tipped_over",
-         K.S_LEFT_TERRAIN: "left_terrain", K.S_SLIDES: "slides"}
+#: the one mapping of kernel status codes to public statuses (`tracktrav.status.Status`); the codes
+#: of states that cannot be assessed (off the map, unknown cells, not finite) are `Status.INVALID`
+STATUS_OF_CODE = {K.S_REST: Status.REST, K.S_NOT_CONVERGED: Status.NOT_CONVERGED, K.S_TIPPED: Status.TIPPED_OVER,
+                  K.S_LEFT_TERRAIN: Status.LEFT_TERRAIN, K.S_SLIDES: Status.SLIDES, K.S_OFF_MAP: Status.INVALID,
+                  K.S_UNKNOWN: Status.INVALID, K.S_NON_FINITE: Status.INVALID}
 
 
 @dataclass
@@ -98,8 +101,8 @@ class QuasiStaticBatch:
 
     @property
     def status(self) -> list[str]:
-        """Public status per state: one of `tracktrav.result.STATUSES`, or "invalid"."""
-        return [NAMES.get(int(c), "invalid") for c in self.code]
+        """Public status per state: a `Status` (`Status.INVALID` for a state that cannot be assessed)."""
+        return [STATUS_OF_CODE[int(c)] for c in self.code]
 
     @property
     def reason(self) -> list[str]:

@@ -37,6 +37,7 @@ from ..maps.grid import map_grid, margin_cells, yaw_headings
 from ..options import AssessOptions
 from ..pipeline import assess_many
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from .world import WorldDem, lattice_index
 
@@ -255,7 +256,7 @@ class RollingCostMap:
         """Copy a batch ordered (cell, yaw) into the (yaw, row, col) arrays (as `maps.costmap` stores a chunk)."""
         n_yaw = len(self.yaws)
         has = np.asarray(batch.valid, bool)
-        ok = has & np.array([s == "rest" for s in batch.status], dtype=bool)
+        ok = has & np.array([s == Status.REST for s in batch.status], dtype=bool)
 
         def put(target, values):
             target[:, rows, cols] = np.where(has, np.asarray(values, dtype=float), np.nan).reshape(-1, n_yaw).T
