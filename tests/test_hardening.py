@@ -138,16 +138,16 @@ def test_npz_header_claiming_a_huge_grid_is_refused_before_reading(tmp_path):
 
 # ---------------------------------------------------------------- a batch dies for one state
 def test_any_exception_in_one_physics_state_leaves_the_rest(monkeypatch):
-    from tracktrav import pipeline
+    from tracktrav.physics import batch as physics_batch
 
-    real = pipeline._assess_physics
+    real = physics_batch.stable_state
 
     def flaky(terrain, robot, x, y, yaw, options):
         if x > 0.05:
             raise OverflowError("math range error")
         return real(terrain, robot, x, y, yaw, options)
 
-    monkeypatch.setattr(pipeline, "_assess_physics", flaky)
+    monkeypatch.setattr(physics_batch, "stable_state", flaky)
     batch = assess_many(generators.plane(4.0, 0.05), load_robot("talos"), [[0, 0, 0], [0.1, 0, 0]],
                         method="physics", workers=1)
     assert batch.valid.tolist() == [True, False]

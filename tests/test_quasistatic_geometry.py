@@ -31,7 +31,7 @@ from tracktrav.options import AssessOptions
 from tracktrav.physics.scene import extract_patch, get_scene
 from tracktrav.physics.settle import reset_robot
 from tracktrav.quasistatic import _kernel as K
-from tracktrav.quasistatic import stable_state, stable_states
+from tracktrav.quasistatic import stable_states
 from tracktrav.quasistatic._flippers import CONTACT, GRAZE, first_contact
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.geometry import body_poses, collision_primitives, flipper_hull_vertices
@@ -128,7 +128,7 @@ def flipper_failures(terrain, robot, states, options) -> tuple[list[str], int]:
     failures = []
     start = np.array([f.start for f in robot.flippers])
     for x, y, yaw in states:
-        state, _ = stable_state(terrain, robot, x, y, yaw, options)
+        state = stable_states(terrain, robot, [(x, y, yaw)], options, strict=True).row(0)
         assert state.status == "rest", (x, y, yaw, state.reason)
         placed = Placed(terrain, robot, state, options)
         tol = placed.tolerance(robot)

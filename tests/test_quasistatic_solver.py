@@ -183,10 +183,23 @@ def test_fused_costs_equal_the_costs_layer(talos):
     terrain = gen.rough(4.0, 0.05, roughness=0.08, correlation_length=0.3, rng=9)
     rng = np.random.default_rng(4)
     for x, y, yaw in zip(rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-np.pi, np.pi, 6)):
-        state, fused = stable_state(terrain, talos, x, y, yaw)
-        assert fused["G"] == pytest.approx(ground_clearance(state.underside, terrain), abs=1e-12)
-        assert fused["O"] == pytest.approx(float(orientation_cost(state.roll, state.pitch, 0.0)), abs=1e-12)
-        assert fused["A"] == pytest.approx(angle_stability(state.contacts, state.com).A, abs=1e-12)
+        b = stable_states(terrain, talos, [(x, y, yaw)])
+        state = b.row(0)
+        assert b.fused_costs and b.G[0] == pytest.approx(ground_clearance(state.underside, terrain), abs=1e-12)
+        assert b.O[0] == pytest.approx(float(orientation_cost(state.roll, state.pitch, 0.0)), abs=1e-12)
+        assert b.A[0] == pytest.approx(angle_stability(state.contacts, state.com).A, abs=1e-12)
+
+
+def test_the_old_single_state_entry_and_seconds_warn_and_still_answer(talos):
+    """`stable_state` and `QuasiStaticBatch.seconds` are deprecated aliases for one release."""
+    terrain = gen.plane(4.0, 0.05)
+    with pytest.warns(DeprecationWarning, match="stable_states"):
+        state, fused = stable_state(terrain, talos, 0.1, 0.0, 0.2)
+    b = stable_states(terrain, talos, [(0.1, 0.0, 0.2)])
+    assert state.z == b.z[0] and fused["A"] == b.A[0] and state.status == b.status[0]
+    with pytest.warns(DeprecationWarning, match="milliseconds"):
+        seconds = b.seconds
+    assert seconds == pytest.approx(b.timings["stabilize"].sum() / 1e3)
 
 
 def test_invalid_states_are_flagged_not_raised(talos):
@@ -223,13 +236,13 @@ def test_a_robot_that_turns_over_is_named(talos):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda t, r: stable_state("terrain.npz", r, 0, 0, 0), "terrain must be a tracktrav Terrain, got str"),
-    (lambda t, r: stable_state(t, "talos", 0, 0, 0), "robot must be a tracktrav RobotModel, got str"),
-    (lambda t, r: stable_state(t, r, 0, 0, 0, options=[1]), "options must be an AssessOptions or a dict of its fields, got list"),
-    (lambda t, r: stable_state(t, r, 0, 0, 0, options={"x": 1}), "unknown option(s) x; known:"),
-    (lambda t, r: stable_state(t, r, float("nan"), 0, 0), "x must be finite"),
-    (lambda t, r: stable_state(t, r, 0, "a", 0), "y must be a number"),
-    (lambda t, r: stable_state(t, r, 1.9, 0, 0), "cannot be assessed: off map"),
+    (lambda t, r: stable_states("terrain.npz", r, [(0, 0, 0)]), "terrain must be a tracktrav Terrain, got str"),
+    (lambda t, r: stable_states(t, "talos", [(0, 0, 0)]), "robot must be a tracktrav RobotModel, got str"),
+    (lambda t, r: stable_states(t, r, [(0, 0, 0)], options=[1]), "options must be an AssessOptions or a dict of its fields, got list"),
+    (lambda t, r: stable_states(t, r, [(0, 0, 0)], options={"x": 1}), "unknown option(s) x; known:"),
+    (lambda t, r: stable_states(t, r, [(float("nan"), 0, 0)], strict=True), "cannot be assessed: non-finite state"),
+    (lambda t, r: stable_states(t, r, [(0, "a", 0)]), "states must"),
+    (lambda t, r: stable_states(t, r, [(1.9, 0, 0)], strict=True), "cannot be assessed: off map"),
     (lambda t, r: stable_states(t, r, np.zeros((4, 2))), "states must have shape (N, 3) of (x, y, yaw), got shape (4, 2)"),
 ])
 def test_bad_input_messages(talos, call, message):

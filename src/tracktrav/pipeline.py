@@ -1,27 +1,24 @@
 """The pipeline: one prescribed state (x, y, yaw) in, one `Assessment` out; batches of states.
 
 ``method="physics"`` runs MuJoCo (Algorithms 1 and 2 of the paper, `tracktrav.physics`);
-``method="quasistatic"`` runs the fast solver (`tracktrav.quasistatic`). Both score the stable
-state with the same cost functions (`tracktrav.costs`).
+``method="quasistatic"`` runs the fast solver (`tracktrav.quasistatic`). Both implement one
+contract, ``stable_states(terrain, robot, states, options) -> StableStates`` (one row per state; a
+single state is a batch of one), and `stable_states` here is the one place that picks between them
+by the method. Both are scored with the same cost functions (`tracktrav.costs`).
 """
 
 from __future__ import annotations
 
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
 from ._typing import ArrayLike
-from ._checks import (check_method, check_options, check_robot, check_state, check_states, check_terrain,
-                      usable_states, weights_for)
-from ._procs import die_with_parent
+from ._checks import check_method, check_options, check_robot, check_state, check_states, check_terrain, weights_for
 from .costs import angle_stability, ground_clearance, orientation_cost
-from .errors import TracktravError
 from .options import AssessOptions
-from .progress import ProgressBar
-from .result import BATCH_FIELDS, Assessment, BatchAssessment, StableState
+from .result import BATCH_FIELDS, Assessment, BatchAssessment, StableState, StableStates
 from .robot.model import RobotModel
 from .status import Status
 from .terrain.dem import Terrain
@@ -62,7 +59,7 @@ def assess(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float, 
     x, y, yaw = check_state(x, y, yaw)
     t0 = time.perf_counter()
     state = _stable_state(terrain, robot, x, y, yaw, method, options)
-    if method == "quasistatic" and state.status == Status.SLIDES and options.slides == "physics":
+    if state.status == Status.SLIDES and options.slides == "physics":  # only the quasi-static method says slides
         a = _hand_over(terrain, robot, x, y, yaw, options, t0)
     else:
         a = assessment_from_state(state, robot, options, method, (x, y, yaw), t0)
@@ -76,20 +73,48 @@ def assess(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float, 
 PERTURB_ROLL = np.radians(0.3)
 
 
-def _stable_state(terrain, robot, x, y, yaw, method, options) -> StableState:
+def _stabiliser(method: str):
+    """The `stable_states` of a checked method: the one branch on the method (each stabiliser is
+    imported only when it is called)."""
     if method == "quasistatic":
-        from . import quasistatic
+        from .quasistatic import stable_states
+    else:
+        from .physics import stable_states
+    return stable_states
 
-        return quasistatic.stable_state(terrain, robot, x, y, yaw, options)[0]
-    from .physics import stable_state
 
-    return stable_state(terrain, robot, x, y, yaw, options)
+def stable_states(terrain: Terrain, robot: RobotModel, states: ArrayLike, *, method: str = "physics",
+                  options: AssessOptions | dict | None = None, workers: int | None = None, progress: bool = False,
+                  keep_contacts: bool = True, strict: bool = False) -> StableStates:
+    """Stable states of an (N, 3) array of (x, y, yaw) by either stabiliser: the one contract.
+
+    Parameters
+    ----------
+    terrain : Terrain. robot : RobotModel.
+    states : array_like of shape (N, 3): x, y metres, yaw radians.
+    method : ``"physics"`` or ``"quasistatic"``. options : AssessOptions or dict of its fields.
+    workers : processes of the physics (default: all cores; 1 = in this process); the quasi-static
+        batch runs on numba's threads. progress : a progress bar (physics).
+    keep_contacts : keep each row's contact points. strict : raise the error of a state that cannot
+        be assessed instead of making it an invalid row (a single assessment).
+
+    Returns
+    -------
+    StableStates, one row per state (``valid``, ``rest``, ``status``, ``reason`` per row).
+    """
+    options = _check_inputs(terrain, robot, method, options)
+    return _stabiliser(method)(terrain, robot, check_states(states), options, workers=workers, progress=progress,
+                               keep_contacts=keep_contacts, strict=strict)
+
+
+def _stable_state(terrain, robot, x, y, yaw, method, options) -> StableState:
+    """One checked state as a batch of one, in this process; its failure is raised."""
+    return _stabiliser(method)(terrain, robot, np.array([[x, y, yaw]], float), options, workers=1,
+                               strict=True).row(0)
 
 
 def _hand_over(terrain, robot, x, y, yaw, options, t0) -> Assessment:
     """The physics' answer for a quasi-static pose that slides, started from that pose."""
-    from dataclasses import replace
-
     a = assessment_from_state(_stable_state(terrain, robot, x, y, yaw, "physics", replace(options, overlay="quasistatic")),
                               robot, options, "physics", (x, y, yaw), t0)
     a.handed_over = True
@@ -101,8 +126,6 @@ def perturbation_spread(terrain, robot, x, y, yaw, method, options, state: Stabl
     changed starts (see `PERTURB_ROLL`). Near 0: a well-defined rest; above about 2 deg the rest
     depends on how the robot is put down (bench/validate_quasistatic.py calls such states ambiguous).
     """
-    from dataclasses import replace
-
     poses = [(state.roll, state.pitch)]
     for k in range(1, options.perturb + 1):
         roll = options.overlay_roll + (1 if k % 2 else -1) * PERTURB_ROLL * ((k + 1) // 2)
@@ -120,7 +143,8 @@ def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOpti
     ----------
     s : StableState; robot : RobotModel; options : AssessOptions (weights of O)
     method : the stabiliser that gave ``s``; path : the prescribed (x, y, yaw).
-    t_start : perf_counter at the start of the query (for ``timings["total"]``).
+    t_start : perf_counter at the start of the query (for ``timings["total"]``); None: the total is
+        the state's own stage times plus the costs'.
     """
     t0 = time.perf_counter()
     G = ground_clearance(s.underside, s.vicinity) if len(s.underside) else float("nan")
@@ -136,7 +160,8 @@ def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOpti
         status, reason = Status.TIPPED_OVER, "tipped over: the centre of mass is outside the support polygon (A > 1)"
     timings = dict(s.timings)
     timings.update(G=(t1 - t0) * 1e3, O=(t2 - t1) * 1e3, A=(t3 - t2) * 1e3,
-                   total=(t3 - (t_start if t_start is not None else t0)) * 1e3)
+                   total=(t3 - t_start) * 1e3 if t_start is not None
+                   else (t3 - t0) * 1e3 + sum(s.timings.values()))
     return Assessment(
         method=method, x=s.x, y=s.y, z=s.z, roll=s.roll, pitch=s.pitch, yaw=s.yaw,
         x_path=path[0], y_path=path[1], yaw_path=path[2], dx=s.dx, dy=s.dy, dyaw=s.dyaw,
@@ -147,42 +172,6 @@ def assessment_from_state(s: StableState, robot: RobotModel, options: AssessOpti
         tipover_angles=stability.angles if stability is not None else np.zeros(0), com=s.com, G=float(G), O=O,
         A=A, converged=s.converged, steps=s.steps, drift_modelled=method == "physics", timings=timings,
         speed_history=s.speed_history, stages=s.stages, status=status, reason=reason)
-
-
-def _assess_physics(terrain, robot, x, y, yaw, options) -> Assessment:
-    t0 = time.perf_counter()
-    return assessment_from_state(_stable_state(terrain, robot, x, y, yaw, "physics", options), robot, options,
-                                 "physics", (x, y, yaw), t0)
-
-
-#: (terrain, robot, options) of the batch a pool worker serves, set once by `_init_physics_worker`
-_worker_batch: tuple | None = None
-
-
-def _init_physics_worker(parent_pid: int, terrain: Terrain, robot: RobotModel, options: AssessOptions) -> None:
-    """Pool initializer: die with the parent, and keep the batch's inputs (handed over once per
-    worker, not pickled again with every chunk of states)."""
-    global _worker_batch
-    die_with_parent(parent_pid)
-    _worker_batch = (terrain, robot, options)
-
-
-def _physics_chunk(args):
-    """Pool worker: `_physics_rows` of a chunk (states, indices) of the batch `_init_physics_worker` set."""
-    terrain, robot, options = _worker_batch
-    return _physics_rows(terrain, robot, options, *args)
-
-
-def _physics_rows(terrain, robot, options, states, indices):
-    """Assess a chunk of states; bad states come back as (index, reason)."""
-    out = []
-    for i, (x, y, yaw) in zip(indices, states):
-        try:
-            out.append((i, _assess_physics(terrain, robot, float(x), float(y), float(yaw), options)))
-        except Exception as exc:  # noqa: BLE001 - one state's failure (e.g. OverflowError) must not end the batch
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            out.append((i, reason if isinstance(exc, TracktravError) else f"{type(exc).__name__}: {reason}"[:300]))
-    return out
 
 
 def assess_many(terrain: Terrain, robot: RobotModel, states: ArrayLike, *, method: str = "physics",
@@ -202,77 +191,10 @@ def assess_many(terrain: Terrain, robot: RobotModel, states: ArrayLike, *, metho
     """
     options = _check_inputs(terrain, robot, method, options)
     states = check_states(states)
-    if method == "quasistatic":
-        return _batch_quasistatic(terrain, robot, states, options)
-    batch = BatchAssessment.empty("physics", states, [f.name for f in robot.flippers], len(robot.bogie_tracks),
-                                  drift_modelled=True)
-    finite = usable_states(states)
-    for i in np.nonzero(~finite)[0]:
-        batch.reason[i] = "state is not finite (x, y, yaw must be numbers, |yaw| at most 1e6 rad)"
-    todo = np.nonzero(finite)[0]
-    workers = (os.cpu_count() or 1) if workers is None else max(1, int(workers))
-    chunk = max(1, min(64, len(todo) // (4 * workers) or 1))
-    jobs = [(states[todo[k:k + chunk]], todo[k:k + chunk]) for k in range(0, len(todo), chunk)]
-    with ProgressBar(len(todo), "assess (physics)", progress) as bar:
-        if workers == 1 or len(jobs) <= 1:
-            _collect(batch, (_physics_rows(terrain, robot, options, *job) for job in jobs), bar)
-        else:
-            # the workers die with this process, however it ends (library callers too, not only the CLI)
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_init_physics_worker,
-                                       initargs=(os.getpid(), terrain, robot, options))
-            try:
-                _collect(batch, pool.map(_physics_chunk, jobs), bar)
-            except BaseException:
-                # interrupted (SIGTERM, Ctrl-C) or failed: leave without joining the pool, whose
-                # workers may be dead already; a joining shutdown can wait forever on its feeder thread
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-            pool.shutdown()
-    return batch
-
-
-def _collect(batch: BatchAssessment, results, bar) -> None:
-    for chunk in results:
-        for i, result in chunk:
-            if isinstance(result, str):
-                batch.reason[i] = result
-            else:
-                batch.set_row(i, result)
-        bar.update(len(chunk))
-
-
-def _batch_quasistatic(terrain, robot, states, options) -> BatchAssessment:
-    """The quasi-static batch (costs fused in the kernel) as a `BatchAssessment`."""
-    from . import quasistatic
-
-    b = quasistatic.stable_states(terrain, robot, states, options)
-    batch = BatchAssessment.empty("quasistatic", states, tuple(f.name for f in robot.flippers),
-                                  len(robot.bogie_tracks), drift_modelled=False)
-    status = b.status
-    has = np.isfinite(b.z)
-    nan = np.where(has, 0.0, np.nan)
-    batch.x[:] = states[:, 0] + nan
-    batch.y[:] = states[:, 1] + nan
-    batch.yaw[:] = states[:, 2] + nan
-    for name in ("z", "roll", "pitch", "G", "O", "A"):
-        getattr(batch, name)[:] = getattr(b, name)
-    for name in ("dx", "dy", "dyaw"):
-        getattr(batch, name)[:] = nan
-    batch.com[:] = b.com
-    batch.bogie_angles[:] = b.bogie_angles
-    batch.flipper_angles[:] = b.flipper_angles
-    batch.flipper_in_contact[:] = (b.flipper_flag == 1) & has[:, None]
-    batch.flipper_at_limit[:] = (b.flipper_flag == 2) & has[:, None]
-    batch.converged[:] = np.array([s != Status.NOT_CONVERGED for s in status], dtype=bool) & has
-    batch.steps[:] = b.steps
-    batch.valid[:] = has
-    batch.reason = b.reason
-    batch.status = status
-    batch.contacts = [c if h else np.zeros((0, 3)) for c, h in zip(b.contacts, has)]
-    slides = np.nonzero(np.array([s == Status.SLIDES for s in status], dtype=bool))[0]
+    batch = assessments_from_states(stable_states(terrain, robot, states, method=method, options=options,
+                                                  workers=workers, progress=progress), robot, options)
+    slides = np.flatnonzero(np.array([s == Status.SLIDES for s in batch.status], dtype=bool))
     if options.slides == "physics" and len(slides):  # hand them over: the physics from the quasi-static pose
-        from dataclasses import replace
-
         p = assess_many(terrain, robot, states[slides], method="physics", options=replace(options, overlay="quasistatic"))
         for name in (*BATCH_FIELDS, "flipper_angles", "flipper_in_contact", "flipper_at_limit", "bogie_angles", "com",
                      "converged", "steps", "valid"):
@@ -280,5 +202,42 @@ def _batch_quasistatic(terrain, robot, states, options) -> BatchAssessment:
         for k, i in enumerate(slides):
             batch.status[i], batch.reason[i], batch.contacts[i] = p.status[k], p.reason[k], p.contacts[k]
         batch.handed_over[slides] = True
-    batch.timings = {"total": np.full(len(states), b.seconds * 1e3 / max(len(states), 1))}
+    return batch
+
+
+def assessments_from_states(b: StableStates, robot: RobotModel, options: AssessOptions) -> BatchAssessment:
+    """The batch form of `assessment_from_state`: the costs of every row of ``b``.
+
+    Costs the stabiliser fused (``b.fused_costs``: the quasi-static kernel) are copied column by
+    column; otherwise each row with a state is scored by `assessment_from_state`.
+    """
+    states = b.states
+    batch = BatchAssessment.empty(b.method, states, tuple(f.name for f in robot.flippers),
+                                  len(robot.bogie_tracks), drift_modelled=b.method == "physics")
+    if not b.fused_costs:
+        for i, status in enumerate(b.status):
+            if status == Status.INVALID:
+                batch.reason[i] = b.reason[i]
+            else:
+                batch.set_row(i, assessment_from_state(b.row(i), robot, options, b.method, states[i]))
+        return batch
+    has = b.valid
+    nan = np.where(has, 0.0, np.nan)
+    for name in ("x", "y", "yaw", "dx", "dy", "dyaw"):
+        getattr(batch, name)[:] = getattr(b, name) + nan
+    for name in ("z", "roll", "pitch", "G", "O", "A"):
+        getattr(batch, name)[:] = getattr(b, name)
+    batch.com[:] = b.com
+    batch.bogie_angles[:] = b.bogie_angles
+    batch.flipper_angles[:] = b.flipper_angles
+    batch.flipper_in_contact[:] = b.flipper_in_contact & has[:, None]
+    batch.flipper_at_limit[:] = b.flipper_at_limit & has[:, None]
+    batch.converged[:] = b.converged & has
+    batch.steps[:] = b.steps
+    batch.valid[:] = has
+    batch.reason = list(b.reason)
+    batch.status = list(b.status)
+    if b.contacts is not None:
+        batch.contacts = [c if h else np.zeros((0, 3)) for c, h in zip(b.contacts, has)]
+    batch.timings = {"total": np.sum(list(b.timings.values()), axis=0)} if b.timings else {}
     return batch

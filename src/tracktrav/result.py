@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .status import Status
+from .status import WITH_VALUES, Status
 
 
 def _deg(a) -> float:
@@ -93,6 +93,132 @@ class StableState(Pose):
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     timings: dict = field(default_factory=dict)
     stages: tuple = ()
+
+
+@dataclass
+class StableStates:
+    """Stable states of N prescribed states, one row each: what every stabiliser's
+    ``stable_states(terrain, robot, states, options)`` returns (a single state is a batch of one).
+
+    Attributes
+    ----------
+    method : the stabiliser (``"physics"`` or ``"quasistatic"``).
+    states : ndarray (N, 3), the prescribed (x, y, yaw), metres and radians.
+    x, y, z, roll, pitch, yaw : ndarray (N,), the final pose of the base frame, metres and radians.
+    dx, dy, dyaw : ndarray (N,), drift from the prescribed state (0 without dynamics).
+    bogie_angles : ndarray (N, n_bogies), radians. flipper_angles : ndarray (N, n), radians;
+    flipper_in_contact, flipper_at_limit : ndarray (N, n), bool. com : ndarray (N, 3), metres.
+    G, O, A : ndarray (N,), the costs where the stabiliser computes them with the state (the
+        quasi-static kernel fuses them), else NaN; ``fused_costs`` says which.
+    converged : ndarray (N,), bool. steps : ndarray (N,), int.
+    status : list of N `Status` (`Status.INVALID`: the state could not be assessed); reason : list
+        of N one-line reasons ("" for a rest).
+    contacts : list of N arrays (K_i, 3), world, metres, or None when not kept.
+    timings : dict stage -> ndarray (N,), milliseconds per row.
+    underside, vicinity : per row, G's underside samples (P, 3) and the `Terrain` G measures against
+        (None: `row` computes them); speed_history, stages : per row (physics), or None.
+    Values are NaN (angles, pose) where ``valid`` is False, except that a physics row that left the
+    terrain keeps the pose it ended in.
+    """
+
+    method: str
+    states: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    dyaw: np.ndarray
+    bogie_angles: np.ndarray
+    flipper_angles: np.ndarray
+    flipper_in_contact: np.ndarray
+    flipper_at_limit: np.ndarray
+    com: np.ndarray
+    G: np.ndarray
+    O: np.ndarray
+    A: np.ndarray
+    converged: np.ndarray
+    steps: np.ndarray
+    status: list
+    reason: list
+    contacts: list | None
+    timings: dict = field(default_factory=dict)
+    fused_costs: bool = False
+    underside: list | None = None
+    vicinity: list | None = None
+    speed_history: list | None = None
+    stages: list | None = None
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(N,) bool: the row holds a stable state with values (any status but ``left_terrain``
+        and ``invalid``), the one meaning of ``valid`` in every result."""
+        return np.fromiter((s in WITH_VALUES for s in self.status), bool, len(self.status))
+
+    @property
+    def rest(self) -> np.ndarray:
+        """(N,) bool: the robot came to rest (`Status.REST`): the only traversable status."""
+        return np.fromiter((s == Status.REST for s in self.status), bool, len(self.status))
+
+    def _underside(self, i: int):
+        """(underside (P, 3), vicinity) of row ``i`` for G; a stabiliser that does not keep them overrides this."""
+        return self.underside[i], self.vicinity[i]
+
+    def row(self, i: int) -> StableState:
+        """Row ``i`` as a `StableState` (for `tracktrav.pipeline.assessment_from_state`)."""
+        underside, vicinity = self._underside(i)
+        return StableState(
+            x=float(self.x[i]), y=float(self.y[i]), z=float(self.z[i]), roll=float(self.roll[i]),
+            pitch=float(self.pitch[i]), yaw=float(self.yaw[i]), dx=float(self.dx[i]), dy=float(self.dy[i]),
+            dyaw=float(self.dyaw[i]), bogie_angles=self.bogie_angles[i].copy(),
+            flipper_angles=self.flipper_angles[i].copy(), flipper_in_contact=self.flipper_in_contact[i].copy(),
+            flipper_at_limit=self.flipper_at_limit[i].copy(),
+            contacts=self.contacts[i] if self.contacts is not None else np.zeros((0, 3)), com=self.com[i].copy(),
+            underside=underside, vicinity=vicinity, converged=bool(self.converged[i]), steps=int(self.steps[i]),
+            status=self.status[i], reason=self.reason[i],
+            speed_history=self.speed_history[i] if self.speed_history is not None else np.zeros((0, 2)),
+            timings={k: float(v[i]) for k, v in self.timings.items()},
+            stages=self.stages[i] if self.stages is not None else ())
+
+    @classmethod
+    def from_rows(cls, method: str, states: np.ndarray, rows: Sequence, n_bogies: int, n_flippers: int,
+                  timings: Sequence[str] = ()) -> "StableStates":
+        """A batch from N per-state results: a `StableState`, or a str (why that state could not be
+        assessed: an invalid row of NaN)."""
+        n = len(states)
+        nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
+        out = cls(method=method, states=np.asarray(states, float), **{k: nan(n) for k in _POSE_FIELDS},
+                  bogie_angles=nan(n, n_bogies), flipper_angles=nan(n, n_flippers),
+                  flipper_in_contact=np.zeros((n, n_flippers), bool), flipper_at_limit=np.zeros((n, n_flippers), bool),
+                  com=nan(n, 3), G=nan(n), O=nan(n), A=nan(n), converged=np.zeros(n, bool),
+                  steps=np.zeros(n, np.int64), status=[Status.INVALID] * n, reason=["not computed"] * n,
+                  contacts=[np.zeros((0, 3)) for _ in range(n)], timings={k: nan(n) for k in timings},
+                  underside=[np.zeros((0, 3))] * n, vicinity=[None] * n, speed_history=[np.zeros((0, 2))] * n,
+                  stages=[()] * n)
+        for i, s in enumerate(rows):
+            if isinstance(s, str):
+                out.reason[i] = s
+                continue
+            for k in _POSE_FIELDS:
+                getattr(out, k)[i] = getattr(s, k)
+            for k in ("bogie_angles", "flipper_angles", "flipper_in_contact", "flipper_at_limit", "com"):
+                getattr(out, k)[i] = getattr(s, k)
+            out.converged[i], out.steps[i] = s.converged, s.steps
+            out.status[i], out.reason[i] = s.status, s.reason
+            out.contacts[i], out.underside[i], out.vicinity[i] = s.contacts, s.underside, s.vicinity
+            out.speed_history[i], out.stages[i] = s.speed_history, s.stages
+            for stage, ms in s.timings.items():
+                out.timings.setdefault(stage, nan(n))[i] = ms
+        return out
+
+
+_POSE_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw")
 
 
 def _list3(points) -> list[list[float]]:

@@ -104,41 +104,19 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3}, stages=stages)
 
 
-_QS_WORKSPACES: dict = {}
-
-
 def _quasistatic_start(terrain, robot, x, y, yaw, options, patch):
     """(z patch-local, roll, pitch, bogie angles) of the quasi-static rest at (x, y, yaw); None
     where that solve ends in no pose (a pose its contacts cannot hold, ``slides``, is a start).
     No drop is added: that rest already touches the terrain, and a drop would only add a fall to
     the settle (5 mm: 16 instead of 10 median steps on 60 rough-ground states, and the rests as
     close to the paper's overlay's either way, 0.5 deg at the 95th percentile).
-
-    One state through the quasi-static kernel itself (`solve_state`, about 0.25 ms), not its
-    parallel batch, whose thread start costs more than the solve for one state.
     """
-    from ..quasistatic import _kernel as K
-    from ..quasistatic.solver import _kernel_options, _vertex_capacity
-    from ..robot.compiled import compile_robot
-    from ..terrain.surface import grid_of
+    from ..quasistatic import rest_pose
 
-    compiled = compile_robot(robot, float(options.clearance_spacing))
-    key = (id(compiled), float(terrain.resolution))
-    hit = _QS_WORKSPACES.get(key)
-    if hit is None or hit[0] is not compiled:
-        if len(_QS_WORKSPACES) > 8:
-            _QS_WORKSPACES.clear()
-        nb, nf = compiled.n_bogies, compiled.n_flippers
-        hit = _QS_WORKSPACES[key] = (
-            compiled, K.new_workspace(compiled.arrays, _vertex_capacity(compiled, terrain.resolution)),
-            (np.empty(K.N_FLOAT), np.empty(nb), np.empty(nf), np.empty(nf, np.int8), np.empty((0, 3))))
-    _, ws, (out_f, bogies, flippers, flags, contacts) = hit
-    status, _, _, _ = K.solve_state(compiled.arrays, grid_of(terrain), float(x), float(y), float(yaw),
-                                    _kernel_options(robot, options), ws, out_f, bogies, flippers, flags, contacts)
-    if status not in (K.S_REST, K.S_SLIDES):  # a pose that slides starts the physics too (it slides there)
+    status, z, roll, pitch, bogies = rest_pose(terrain, robot, x, y, yaw, options)
+    if status not in (Status.REST, Status.SLIDES):  # a pose that slides starts the physics too (it slides there)
         return None
-    z = float(out_f[K.Z]) - patch.frame.offset[2]
-    return z, float(out_f[K.ROLL]), float(out_f[K.PITCH]), bogies.astype(float)
+    return z - patch.frame.offset[2], roll, pitch, bogies
 
 
 #: a base this far (m) below the lowest known ground has fallen off the simulated patch.

@@ -4,8 +4,8 @@ A state (x, y, yaw) is keyed by its position on a micrometre grid and its yaw on
 1/1000 of the lattice's heading spacing (lattice headings fall exactly on it), so the end of one
 move, the start of the next and a sample shared by two moves are one entry. `StateEvaluator.rows`
 takes a batch of states, looks each up and hands the missing ones (duplicates once) to the
-stabiliser in one call: `tracktrav.quasistatic.stable_states` (costs fused in the kernel), or
-`tracktrav.assess_many` with ``method="physics"``.
+stabiliser in one call of `tracktrav.assess_many` (either method: `tracktrav.pipeline.stable_states`
+picks the stabiliser; the quasi-static one fuses the costs in its kernel).
 
 A state is **traversable** when its status is ``rest`` (by name: every other status, the ones the
 stabilisers add included, is refused), its base does not lie where a rise taller than the robot's
@@ -170,21 +170,12 @@ class StateEvaluator:
 
     def _store(self, states: np.ndarray) -> None:
         t0 = time.perf_counter()
-        if self.method == "quasistatic":
-            from ..quasistatic import stable_states
+        from ..pipeline import assess_many  # the one dispatcher over both stabilisers
 
-            b = stable_states(self.terrain, self.robot, states, self.options, keep_contacts=True)
-            pose = np.column_stack([states[:, 0], states[:, 1], b.z, b.roll, b.pitch, states[:, 2]])
-            flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_flag == 1
-            G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
-        else:
-            from ..pipeline import assess_many
-
-            b = assess_many(self.terrain, self.robot, states, method="physics", options=self.options,
-                            workers=self.workers)
-            pose = np.column_stack([b.x, b.y, b.z, b.roll, b.pitch, b.yaw])
-            flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_in_contact
-            G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
+        b = assess_many(self.terrain, self.robot, states, method=self.method, options=self.options, workers=self.workers)
+        pose = np.column_stack([b.x, b.y, b.z, b.roll, b.pitch, b.yaw])
+        flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_in_contact
+        G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
         self.seconds += time.perf_counter() - t0
         self.batches += 1
         self.evaluated += len(states)

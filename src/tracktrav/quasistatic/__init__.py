@@ -2,6 +2,6 @@
 energy without penetration (an exact support solve), flippers by Algorithm 2 solved geometrically,
 costs G, O, A fused in the kernel; compiled (numba, parallel). See docs/quasistatic.md."""
 
-from .solver import QuasiStaticBatch, stable_state, stable_states
+from .solver import QuasiStaticBatch, rest_pose, stable_state, stable_states
 
-__all__ = ["QuasiStaticBatch", "stable_state", "stable_states"]
+__all__ = ["QuasiStaticBatch", "rest_pose", "stable_state", "stable_states"]

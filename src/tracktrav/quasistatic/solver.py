@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -19,7 +20,7 @@ from .._checks import (check_options, check_robot, check_state, check_states, ch
                        usable_states, weights_for)
 from ..errors import InputError
 from ..options import AssessOptions
-from ..result import TIP_ANGLE, StableState
+from ..result import TIP_ANGLE, StableState, StableStates
 from ..robot.compiled import CompiledRobot, compile_robot
 from ..robot.geometry import body_poses
 from ..robot.model import RobotModel
@@ -65,49 +66,44 @@ STATUS_OF_CODE = {K.S_REST: Status.REST, K.S_NOT_CONVERGED: Status.NOT_CONVERGED
 
 
 @dataclass
-class QuasiStaticBatch:
-    """Stable states and fused costs of N prescribed states (NaN where ``code`` says why not).
+class QuasiStaticBatch(StableStates):
+    """The quasi-static `StableStates` of N prescribed states, with the kernel's own columns.
+
+    Besides the contract's columns (`tracktrav.result.StableStates`; ``x``, ``y``, ``yaw`` are the
+    prescribed ones and the drift is 0 for every result, NaN for an invalid row; G, O, A fused in the kernel;
+    ``timings["stabilize"]`` the batch's wall time shared equally among its rows, ms):
 
     Attributes
     ----------
-    states : ndarray (N, 3). z, roll, pitch : ndarray (N,), metres and radians.
-    bogie_angles : (N, nb); flipper_angles : (N, nf) radians; flipper_flag : (N, nf) int8
-        (1 in contact, 2 at its limit). com : (N, 3) metres. G, O, A : (N,), the fused costs.
-    code : (N,) int64 kernel status (`REASONS`); steps : (N,) support-solve steps.
-    contacts : list of N arrays (K_i, 3), or None when not kept. seconds : wall time of the batch.
+    code : (N,) int64 kernel status (`REASONS`, `STATUS_OF_CODE`).
+    flipper_flag : (N, nf) int8 (1 in contact, 2 at its limit).
     pin_force, pin_moment : (N,) N and N m the pin would still have to supply beyond the contacts'
         friction (status ``slides``; 0 for a rest, NaN where the test did not run).
     friction : the Coulomb coefficient the equilibrium test used.
+    compiled, terrain : what `row` needs to place G's underside samples of a row.
     """
 
-    states: np.ndarray
-    z: np.ndarray
-    roll: np.ndarray
-    pitch: np.ndarray
-    bogie_angles: np.ndarray
-    flipper_angles: np.ndarray
-    flipper_flag: np.ndarray
-    com: np.ndarray
-    G: np.ndarray
-    O: np.ndarray
-    A: np.ndarray
-    code: np.ndarray
-    steps: np.ndarray
-    contacts: list | None
-    seconds: float
-    pin_force: np.ndarray
-    pin_moment: np.ndarray
-    friction: float
+    code: np.ndarray = None
+    flipper_flag: np.ndarray = None
+    pin_force: np.ndarray = None
+    pin_moment: np.ndarray = None
+    friction: float = float("nan")
+    compiled: CompiledRobot | None = None
+    terrain: Terrain | None = None
 
     @property
-    def status(self) -> list[str]:
-        """Public status per state: a `Status` (`Status.INVALID` for a state that cannot be assessed)."""
-        return [STATUS_OF_CODE[int(c)] for c in self.code]
+    def seconds(self) -> float:
+        """Deprecated: wall time of the batch, s; use ``timings["stabilize"].sum()`` (ms)."""
+        warnings.warn("QuasiStaticBatch.seconds is deprecated (one time unit: milliseconds); use "
+                      "timings['stabilize'].sum() / 1e3", DeprecationWarning, stacklevel=2)
+        return float(np.sum(self.timings["stabilize"])) / 1e3
 
-    @property
-    def reason(self) -> list[str]:
-        return [REASONS[int(c)].format(force=f, moment=m, mu=self.friction)
-                for c, f, m in zip(self.code, self.pin_force, self.pin_moment)]
+    def _underside(self, i: int):
+        if not self.valid[i]:
+            return np.zeros((0, 3)), self.terrain
+        x, y, yaw = self.states[i]
+        return (underside_in_world(self.compiled, x, y, self.z[i], self.roll[i], self.pitch[i], yaw,
+                                   self.bogie_angles[i]), self.terrain)
 
 
 def _check(terrain, robot, options) -> AssessOptions:
@@ -147,7 +143,8 @@ def _solve_parallel(arrays, grid, states, opts, cap, out) -> None:
 
 
 def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOptions | None = None, *,
-                  keep_contacts: bool = True) -> QuasiStaticBatch:
+                  keep_contacts: bool = True, workers: int | None = None, progress: bool = False,
+                  strict: bool = False) -> QuasiStaticBatch:
     """Quasi-static stable states and costs of many prescribed states, in compiled parallel chunks.
 
     Parameters
@@ -160,11 +157,13 @@ def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOp
         samples), ``weights`` (of O), ``overlay_roll`` (a roll added to the start) and ``friction``
         (the equilibrium test's; None: the robot's). The other physics fields do not apply.
     keep_contacts : keep every state's contact points (at most `MAX_CONTACTS`).
+    workers, progress : accepted for the common contract; the batch runs on numba's thread count.
+    strict : raise `InputError` for a state that cannot be assessed instead of flagging its row.
 
     Returns
     -------
-    QuasiStaticBatch. A state off the map, on unknown cells or not finite gets its code and NaN
-    values; the batch never fails for one state.
+    QuasiStaticBatch. A state off the map, on unknown cells or not finite gets its code, status
+    `Status.INVALID` and NaN values; the batch never fails for one state (unless ``strict``).
     """
     options = _check(terrain, robot, options)
     states = check_states(states)
@@ -191,17 +190,31 @@ def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOp
         _solve_parallel(compiled.arrays, grid, np.ascontiguousarray(states[lo:hi]), opts, cap, out)
         if keep_contacts:
             contacts.extend(buf[i, :counts[i, 0]].copy() for i in range(hi - lo))
-    seconds = time.perf_counter() - t0
+    ms = (time.perf_counter() - t0) * 1e3
     has = np.isin(code, POSED)
     nan = np.where(has, 0.0, np.nan)
+    done = np.where(np.isin(code, RESULTS), 0.0, np.nan)  # a result (left_terrain too): the base stays at s_path
     tested = np.isin(code, (K.S_REST, K.S_SLIDES))
+    pin_force = np.where(tested, out_f[:, K.PIN_FORCE], np.nan)
+    pin_moment = np.where(tested, out_f[:, K.PIN_MOMENT], np.nan)
+    friction = float(opts[K.OPT_FRICTION])
+    reason = [REASONS[int(c)].format(force=f, moment=m, mu=friction) for c, f, m in zip(code, pin_force, pin_moment)]
+    if strict and len(code) and int(code[0]) not in RESULTS:
+        x, y, yaw = states[0]
+        raise InputError(f"state (x={x:.3f}, y={y:.3f}, yaw={np.degrees(yaw):.1f} deg) cannot be assessed: "
+                         f"{reason[0]}")
+    if contacts is not None:
+        contacts = [c if h else np.zeros((0, 3)) for c, h in zip(contacts, has)]
     return QuasiStaticBatch(
-        states=states, z=out_f[:, K.Z] + nan, roll=out_f[:, K.ROLL] + nan, pitch=out_f[:, K.PITCH] + nan,
-        bogie_angles=bogie + nan[:, None], flipper_angles=flip + nan[:, None], flipper_flag=flag,
+        method=METHOD, states=states, x=states[:, 0] + done, y=states[:, 1] + done, z=out_f[:, K.Z] + nan,
+        roll=out_f[:, K.ROLL] + nan, pitch=out_f[:, K.PITCH] + nan, yaw=states[:, 2] + done, dx=done.copy(),
+        dy=done.copy(), dyaw=done.copy(), bogie_angles=bogie + nan[:, None], flipper_angles=flip + nan[:, None],
+        flipper_in_contact=flag == 1, flipper_at_limit=flag == 2,
         com=out_f[:, K.COM_X:K.COM_Z + 1] + nan[:, None], G=out_f[:, K.G_COST] + nan,
-        O=out_f[:, K.O_COST] + nan, A=out_f[:, K.A_COST] + nan, code=code, steps=steps, contacts=contacts,
-        seconds=seconds, pin_force=np.where(tested, out_f[:, K.PIN_FORCE], np.nan),
-        pin_moment=np.where(tested, out_f[:, K.PIN_MOMENT], np.nan), friction=float(opts[K.OPT_FRICTION]))
+        O=out_f[:, K.O_COST] + nan, A=out_f[:, K.A_COST] + nan, converged=(code != K.S_NOT_CONVERGED) & np.isfinite(done),
+        steps=steps, status=[STATUS_OF_CODE[int(c)] for c in code], reason=reason, contacts=contacts,
+        timings={"stabilize": np.full(n, ms / max(n, 1))}, fused_costs=True, code=code, flipper_flag=flag,
+        pin_force=pin_force, pin_moment=pin_moment, friction=friction, compiled=compiled, terrain=terrain)
 
 
 def underside_in_world(compiled: CompiledRobot, x, y, z, roll, pitch, yaw, bogie_angles) -> np.ndarray:
@@ -218,39 +231,63 @@ def underside_in_world(compiled: CompiledRobot, x, y, z, roll, pitch, yaw, bogie
     return base @ matrix_from_rpy(roll, pitch, yaw).T + np.array([x, y, z])
 
 
-def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float,
-                 options: AssessOptions | None = None) -> tuple[StableState, dict]:
-    """The quasi-static stable state of one prescribed (x, y, yaw): a batch of one.
+def rest_pose(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float,
+              options: AssessOptions) -> tuple[Status, float, float, float, np.ndarray]:
+    """The quasi-static rest of one prescribed state, for a start elsewhere (the physics'
+    ``overlay="quasistatic"``): one state through the kernel itself, not the parallel batch whose
+    thread start costs more than the solve for one state (about 0.25 ms).
+
+    Parameters
+    ----------
+    terrain, robot, options : checked inputs. x, y : metres; yaw : radians.
 
     Returns
     -------
-    (StableState, fused): the state (drift 0: the base stays at the prescribed x, y, yaw) and the
-    kernel's own costs {"G", "O", "A"} for the pipeline to check against.
+    (status, z, roll, pitch, bogie_angles): the `Status` of the solve (`Status.INVALID` where
+    it cannot be assessed), the base's world z (m), roll and pitch (rad) and (n_bogies,) bogie
+    angles (rad); NaN where the status has no pose.
+    """
+    compiled = compile_robot(robot, float(options.clearance_spacing))
+    key = (id(compiled), float(terrain.resolution))
+    hit = _WORKSPACES.get(key)
+    if hit is None or hit[0] is not compiled:
+        if len(_WORKSPACES) > 8:
+            _WORKSPACES.clear()
+        nb, nf = compiled.n_bogies, compiled.n_flippers
+        hit = _WORKSPACES[key] = (
+            compiled, K.new_workspace(compiled.arrays, _vertex_capacity(compiled, terrain.resolution)),
+            (np.empty(K.N_FLOAT), np.empty(nb), np.empty(nf), np.empty(nf, np.int8), np.empty((0, 3))))
+    _, ws, (out_f, bogies, flippers, flags, contacts) = hit
+    code, _, _, _ = K.solve_state(compiled.arrays, grid_of(terrain), float(x), float(y), float(yaw),
+                                  _kernel_options(robot, options), ws, out_f, bogies, flippers, flags, contacts)
+    if code not in POSED:
+        return STATUS_OF_CODE[code], math.nan, math.nan, math.nan, np.full(len(bogies), math.nan)
+    return (STATUS_OF_CODE[code], float(out_f[K.Z]), float(out_f[K.ROLL]), float(out_f[K.PITCH]),
+            bogies.astype(float))
+
+
+#: one workspace of `rest_pose` per compiled robot and resolution
+_WORKSPACES: dict = {}
+
+
+def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float,
+                 options: AssessOptions | None = None) -> tuple[StableState, dict]:
+    """Deprecated: use `stable_states` on a batch of one (``.row(0)``; its ``G``, ``O``, ``A`` are
+    the fused costs), or `tracktrav.assess`.
+
+    Returns
+    -------
+    (StableState, fused): the state (drift 0) and the kernel's own costs {"G", "O", "A"}.
 
     Raises
     ------
     InputError
-        For a bad argument, or a state off the map, on unknown cells or not finite (the batch
-        marks those invalid instead).
+        For a bad argument, or a state off the map, on unknown cells or not finite.
     """
+    warnings.warn("tracktrav.quasistatic.stable_state is deprecated: use stable_states(terrain, robot, "
+                  "[(x, y, yaw)], options, strict=True).row(0), the one contract of both stabilisers",
+                  DeprecationWarning, stacklevel=2)
     options = _check(terrain, robot, options)
     x, y, yaw = check_state(x, y, yaw)
-    t0 = time.perf_counter()
-    b = stable_states(terrain, robot, np.array([[x, y, yaw]]), options)
-    c = int(b.code[0])
-    if c not in RESULTS:
-        raise InputError(f"state (x={x:.3f}, y={y:.3f}, yaw={np.degrees(yaw):.1f} deg) cannot be assessed: "
-                         f"{REASONS[c]}")
-    compiled = compile_robot(robot, float(options.clearance_spacing))
-    flags = b.flipper_flag[0]
-    valid = c != K.S_LEFT_TERRAIN
-    underside = (underside_in_world(compiled, x, y, b.z[0], b.roll[0], b.pitch[0], yaw, b.bogie_angles[0])
-                 if valid else np.zeros((0, 3)))
-    state = StableState(
-        x=x, y=y, z=float(b.z[0]), roll=float(b.roll[0]), pitch=float(b.pitch[0]), yaw=yaw, dx=0.0, dy=0.0, dyaw=0.0,
-        bogie_angles=b.bogie_angles[0].copy(), flipper_angles=b.flipper_angles[0].copy(),
-        flipper_in_contact=flags == 1, flipper_at_limit=flags == 2, contacts=b.contacts[0],
-        com=b.com[0].copy(), underside=underside, vicinity=terrain, converged=c != K.S_NOT_CONVERGED,
-        steps=int(b.steps[0]), status=b.status[0], reason=b.reason[0],
-        timings={"stabilize": (time.perf_counter() - t0) * 1e3})
-    return state, {"G": float(b.G[0]), "O": float(b.O[0]), "A": float(b.A[0])}
+    b = stable_states(terrain, robot, np.array([[x, y, yaw]]), options, strict=True)
+    return b.row(0), {"G": float(b.G[0]), "O": float(b.O[0]), "A": float(b.A[0])}
