@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 import _maps_fake
+from tracktrav import pipeline
 from tracktrav.cli import app, main
-from tracktrav.maps import CostMap, costmap
+from tracktrav.maps import CostMap
 from tracktrav.terrain import Terrain, generators
 
 
@@ -77,7 +78,7 @@ def test_map_physics_cleans_up_its_checkpoint(capsys, fake, dem, tmp_path):
 
 
 def test_interrupted_physics_map_resumes(capsys, monkeypatch, dem, tmp_path):
-    monkeypatch.setitem(costmap.STATES_PER_CHUNK, "physics", 1)  # one row per chunk
+    monkeypatch.setitem(pipeline.SCHEDULES, "physics", pipeline.Schedule(1, processes=True))  # one row per chunk
     out = tmp_path / "p.npz"
     args = ["map", dem, "--robot", "talos", "--yaws", 2, "--method", "physics", "--no-png", "--no-tif", "-o", out]
     _maps_fake.install(monkeypatch, fail_after=3)
@@ -95,7 +96,7 @@ def test_interrupted_physics_map_resumes(capsys, monkeypatch, dem, tmp_path):
 
 
 def test_map_checkpoint_from_other_inputs_exits_2(capsys, monkeypatch, dem, tmp_path):
-    monkeypatch.setitem(costmap.STATES_PER_CHUNK, "physics", 1)  # one row per chunk
+    monkeypatch.setitem(pipeline.SCHEDULES, "physics", pipeline.Schedule(1, processes=True))  # one row per chunk
     out = tmp_path / "p.npz"
     args = ["map", dem, "--robot", "talos", "--method", "physics", "--no-png", "--no-tif", "-o", out]
     _maps_fake.install(monkeypatch, fail_after=1)

@@ -10,7 +10,7 @@ by the method. Both are scored with the same cost functions (`tracktrav.costs`).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -71,6 +71,33 @@ def assess(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float, 
 #: the k-th changed start of `AssessOptions.perturb` rolls the overlay by this much more, alternating
 #: in sign and growing: +0.3, -0.3, +0.6, -0.6, ... deg (the validation's change of start).
 PERTURB_ROLL = np.radians(0.3)
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """How a stabiliser is best fed, for callers that cut work into calls (maps, learning).
+
+    Attributes
+    ----------
+    states_per_call : states per `stable_states` call that keep a progress bar live and a Ctrl-C
+        cheap (per worker process where ``processes``).
+    processes : True: the stabiliser runs its rows in a pool of processes (physics); False: in
+        threads of this process (the quasi-static kernel), so one large call is best.
+    """
+
+    states_per_call: int
+    processes: bool
+
+
+#: the `Schedule` of each method (quasistatic: about 16k states is a few seconds; physics: about 1000
+#: states per core, so the idle tail at the end of a call stays small)
+SCHEDULES = {"quasistatic": Schedule(16384, processes=False), "physics": Schedule(1000, processes=True)}
+
+
+def schedule(method: str) -> Schedule:
+    """The `Schedule` of a method (checked)."""
+    check_method(method)
+    return SCHEDULES[method]
 
 
 def _stabiliser(method: str):

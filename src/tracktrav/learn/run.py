@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..options import AssessOptions
+from ..pipeline import SCHEDULES
 from ..robot.model import RobotModel
 from . import report
 from .ceiling import DEFAULT_REPLICATES, ceiling_specs, default_groups, measure_noise_ceiling
@@ -145,7 +146,8 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
     """
     samples = check_samples(samples)
     check_engine(engine, workers, address)
-    if workers is None and engine == "local" and method == "quasistatic" and evaluator == "assess":
+    if workers is None and engine == "local" and evaluator == "assess" \
+            and method in SCHEDULES and not SCHEDULES[method].processes:  # the stabiliser threads itself
         workers = 1
     if chunk_size is None:
         from .engines import check_workers

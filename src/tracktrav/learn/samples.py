@@ -79,7 +79,7 @@ class SampleTask:
 
         The columns also hold `STAGE_SECONDS`: the seconds this call spent per stage."""
         clock = dict.fromkeys(STAGE_NAMES, 0.0)
-        if self.method == "quasistatic" and self.evaluator == "assess":
+        if not pipeline.schedule(self.method).processes and self.evaluator == "assess":  # one threaded batch
             rows = self._quasistatic_rows(specs, clock)
         else:
             rows = [self.evaluate(spec, clock) for spec in specs]

@@ -18,6 +18,7 @@ from .._typing import ArrayLike, PathLike, Triple
 from .._checks import check_memory, check_method, check_options, check_robot, check_terrain
 from ..errors import InputError
 from ..options import AssessOptions
+from ..pipeline import schedule
 from ..progress import ProgressBar
 from ..robot.model import RobotModel
 from ..status import Status
@@ -31,10 +32,6 @@ POSE_LAYERS = ("z", "roll", "pitch")
 COST_LAYERS = ("G", "O", "A")
 REASON_VALID = ""
 REASON_NO_FIT = "the robot does not fit here: too near the terrain edge"
-#: states per `assess_many` call (at least one map row): quasistatic, for a live progress bar; physics,
-#: per worker process, so the idle tail at the end of each call stays small while a Ctrl-C loses
-#: at most one chunk (about 1000 states per core).
-STATES_PER_CHUNK = {"quasistatic": 16384, "physics": 1000}
 
 
 def flipper_layer(name: str) -> str:
@@ -207,8 +204,10 @@ def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_r
             workers) -> list[tuple[int, int]]:
     r0, r1 = rows_fit
     if chunk_rows is None:
-        target = STATES_PER_CHUNK[method]
-        if method == "physics":
+        # states per `assess_many` call (at least one map row): the stabiliser's own schedule
+        plan = schedule(method)
+        target = plan.states_per_call
+        if plan.processes:
             target *= (os.cpu_count() or 1) if workers is None else max(1, int(workers))
         chunk_rows = max(1, target // max(states_per_row, 1))
     else:
