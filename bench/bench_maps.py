@@ -103,7 +103,7 @@ def main():
         t0 = time.perf_counter()
         tracktrav.assess_many(terrain, robot, states, method=args.method)
         raw = time.perf_counter() - t0
-        valid = float(cm.valid[:, cm.fits].mean())
+        valid = float(cm.rest[:, cm.fits].mean())
         print(f"{cells} x {cells} cells x {args.yaws} yaws = {n_states} states on a {terrain.shape[0]} x "
               f"{terrain.shape[1]} DEM ({args.method}): runs {', '.join(f'{s:.2f}' for s in runs)} s; "
               f"median {med:.2f} s = {n_states / med:,.0f} states/s; assess_many alone {raw:.2f} s "

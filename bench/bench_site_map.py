@@ -76,7 +76,7 @@ def throughput(args, robot, tmp: Path) -> None:
     got = run.open().read()
     diff = max(float(np.nanmax(np.abs(cm.layers[n] - got.layers[n]))) for n in ("z", "G", "O", "A"))
     same = all(np.array_equal(cm.layers[n], got.layers[n], equal_nan=True) for n in cm.layers)
-    print(f"ray vs local : valid identical {bool((cm.valid == got.valid).all())}; layers bit-identical {same}; "
+    print(f"ray vs local : valid identical {bool((cm.rest == got.rest).all())}; layers bit-identical {same}; "
           f"largest difference of z, G, O, A {diff:.2e}")
     if args.repeat > 1:  # alternate the two, so a change of the machine's load hits both alike
         times = {"local": [local_s], "ray": [ray_s]}

@@ -46,15 +46,15 @@ def test_map_cells_hold_what_predict_gives_at_those_states(setup):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", OutOfRangeWarning)
         p = predict(model, dem, x[r, c], y[r, c], cm.yaws[k])
-    assert p.valid.all() and cm.valid[k, r, c].all()
+    assert p.valid.all() and cm.rest[k, r, c].all()
     for j, t in enumerate(model.targets):
         np.testing.assert_allclose(cm.layers[t][k, r, c], p.mean[:, j], rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(cm.layers[band_layer(t, "lo")][k, r, c], p.low[:, j], rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(cm.layers[band_layer(t, "hi")][k, r, c], p.high[:, j], rtol=1e-12, atol=1e-14)
     np.testing.assert_array_equal(cm.layers["in_range"][k, r, c], p.in_range.astype(float))
-    assert np.isnan(cm.layers["G"][:, ~cm.fits]).all() and not cm.valid[:, ~cm.fits].any()
+    assert np.isnan(cm.layers["G"][:, ~cm.fits]).all() and not cm.rest[:, ~cm.fits].any()
     assert np.isnan(cm.layers["roll"]).all()  # the model does not predict the pose
-    assert (cm.reason_code[:, ~cm.fits] == 1).all() and (cm.reason_code[cm.valid] == 0).all()
+    assert (cm.reason_code[:, ~cm.fits] == 1).all() and (cm.reason_code[cm.rest] == 0).all()
 
 
 def test_unknown_cells_make_their_states_invalid_with_a_reason(setup):
@@ -63,7 +63,7 @@ def test_unknown_cells_make_their_states_invalid_with_a_reason(setup):
     heights[30:60, 30:60] = np.nan  # 1.5 m of unknown ground: more than half of the windows over it
     holed = type(dem)(heights, dem.resolution, dem.origin)
     cm = predict_map(model, holed, yaws=2, stride=2)
-    assert cm.fits[22, 22] and not cm.valid[:, 22, 22].any()
+    assert cm.fits[22, 22] and not cm.rest[:, 22, 22].any()
     assert reason_at(cm, 0, 22, 22).startswith("unknown terrain")
     assert np.isnan(cm.layers["A_hi"][:, 22, 22]).all() and np.isnan(cm.layers["in_range"][:, 22, 22]).all()
 
@@ -102,11 +102,11 @@ def test_compare_counts_the_solver_values_inside_the_learnt_band(setup, tmp_path
                            learnt.layers["A_hi"] + 1.0)  # even columns at the mean, odd ones above the band
     solver = CostMap(yaws=learnt.yaws, resolution=learnt.resolution, origin=learnt.origin, stride=4,
                      method="quasistatic", robot="talos", flipper_names=learnt.flipper_names, layers=layers,
-                     valid=learnt.valid, reason_code=learnt.reason_code, reasons=learnt.reasons, fits=learnt.fits)
+                     rest=learnt.rest, reason_code=learnt.reason_code, reasons=learnt.reasons, fits=learnt.fits)
     result = compare_maps(learnt, solver)
-    even = (np.arange(learnt.shape[1]) % 2 == 0)[None, None, :] & learnt.valid
-    assert result["A"]["states"] == learnt.valid.sum()
-    assert result["A"]["band_coverage"] == pytest.approx(even.sum() / learnt.valid.sum())
+    even = (np.arange(learnt.shape[1]) % 2 == 0)[None, None, :] & learnt.rest
+    assert result["A"]["states"] == learnt.rest.sum()
+    assert result["A"]["band_coverage"] == pytest.approx(even.sum() / learnt.rest.sum())
     assert result["G"]["r2"] == 1.0 and result["G"]["band_coverage"] == 1.0 and result["O"]["mae"] == 0.0
     solver.save(tmp_path / "solver.npz")
     png = tmp_path / "cmp.png"

@@ -139,7 +139,7 @@ def test_layers_land_on_the_right_cell_and_yaw(talos, fake):
         np.testing.assert_allclose(cm["roll"][k][fits], np.arctan(-gx * np.sin(yaw) + gy * np.cos(yaw))[fits],
                                    atol=1e-12)
         np.testing.assert_allclose(cm["flipper_rear_left"][k][fits], 0.2)
-    assert cm.valid[:, fits].all() and not cm.valid[:, ~fits].any()
+    assert cm.rest[:, fits].all() and not cm.rest[:, ~fits].any()
     assert reason_at(cm, 0, 0, 0) == "the robot does not fit here: too near the terrain edge"
     assert reason_at(cm, 0, 10, 10) == ""
     # chunks of 3 rows over the 11 fitting rows: 4 batches, every fitting state once
@@ -191,8 +191,8 @@ def test_map_over_holes_completes_with_the_holes_neighbourhood_invalid(talos, fa
     near = fits & (d < 0.3)
     far = fits & (d > talos.reach + 0.35)  # the hole, its bilinear reach and the robot
     assert near.any() and far.any()
-    assert not cm.valid[:, near].any()
-    assert cm.valid[:, far].all()
+    assert not cm.rest[:, near].any()
+    assert cm.rest[:, far].all()
     k, r, c = 0, 25, 25
     assert reason_at(cm, k, r, c) == _maps_fake.REASON_NAN
     assert np.isnan(cm["A"][:, near]).all() and np.isnan(cm["worst_A"][near]).all()
@@ -224,7 +224,7 @@ def _assert_same(a: CostMap, b: CostMap):
         np.testing.assert_array_equal(a[name], b[name])
     for name in a.summary:
         np.testing.assert_array_equal(a[name], b[name])
-    np.testing.assert_array_equal(a.valid, b.valid)
+    np.testing.assert_array_equal(a.rest, b.rest)
     np.testing.assert_array_equal(a.reason_code, b.reason_code)
     np.testing.assert_array_equal(a.fits, b.fits)
     assert a.cost_scales == b.cost_scales
@@ -337,3 +337,20 @@ def test_unreadable_checkpoint_is_named(talos, fake, tmp_path):
     ck.path.write_bytes(b"garbage")
     with pytest.raises(InputError, match=r"^checkpoint .*m\.checkpoint\.npz is unreadable .*delete it to start over$"):
         cost_map(tilted(), talos, yaws=2, stride=4, checkpoint=ck)
+
+
+def test_the_old_name_valid_warns_and_stands_for_rest():
+    """`CostMap.valid` and `ArcFan.valid` (at rest) are deprecated aliases of ``rest`` for one release."""
+    from tracktrav.maps import ArcFan
+
+    rest = np.ones((1, 2, 2), bool)
+    layers = {n: np.zeros((1, 2, 2)) for n in ("z", "roll", "pitch", "G", "O", "A")}
+    common = dict(yaws=[0.0], resolution=0.1, origin=(0, 0), stride=1, method="quasistatic", robot="r",
+                  flipper_names=(), layers=layers, reason_code=np.zeros((1, 2, 2), np.int16), reasons=("",),
+                  fits=np.ones((2, 2), bool))
+    with pytest.warns(DeprecationWarning, match="use rest="):
+        old = CostMap(valid=rest, **common)
+    with pytest.warns(DeprecationWarning, match="CostMap.rest"):
+        assert old.valid is old.rest
+    assert CostMap(rest=rest, **common)["valid"] is not None  # the file's layer name is unchanged
+    assert isinstance(ArcFan.valid, property) and "rest" in ArcFan.valid.__doc__

@@ -35,7 +35,7 @@ def qs_map(talos):
 def test_quasistatic_map_on_a_plane_matches_the_slope(qs_map):
     cm = qs_map
     fits = cm.fits
-    assert fits.sum() == 25 and cm.valid[:, fits].all() and not cm.valid[:, ~fits].any()
+    assert fits.sum() == 25 and cm.rest[:, fits].all() and not cm.rest[:, ~fits].any()
     deg = np.degrees
     expected = [(-SLOPE, 0.0), (0.0, -SLOPE), (SLOPE, 0.0), (0.0, SLOPE)]  # (pitch, roll) per yaw
     for k, (pitch, roll) in enumerate(expected):
@@ -60,7 +60,7 @@ def test_physics_map_agrees_with_quasistatic(talos, qs_map):
     # 1.8 m at 0.1 m: a single cell where the robot fits, two yaws, in this process
     t = generators.plane(1.8, 0.1, slope=SLOPE)
     cm = cost_map(t, talos, yaws=2, method="physics", workers=1)
-    assert cm.fits.sum() == 1 and cm.valid.sum() == 2 and cm.method == "physics"
+    assert cm.fits.sum() == 1 and cm.rest.sum() == 2 and cm.method == "physics"
     r, c = np.argwhere(cm.fits)[0]
     np.testing.assert_allclose(np.degrees(cm["pitch"][:, r, c]), [-10.0, 10.0], atol=0.5)
     np.testing.assert_allclose(np.degrees(cm["roll"][:, r, c]), [0.0, 0.0], atol=0.5)
@@ -76,22 +76,22 @@ def test_quasistatic_map_over_a_hole_completes(talos):
     X, Y = cm.xy_grid()
     d = np.hypot(X, Y)
     fits = cm.fits
-    assert not cm.valid[:, fits & (d < 0.2)].any()
+    assert not cm.rest[:, fits & (d < 0.2)].any()
     reasons = {reason_at(cm, 0, r, c) for r, c in np.argwhere(fits & (d < 0.2))}
     assert len(reasons) == 1 and reasons.pop() != ""
     far = fits & (d > talos.reach + 0.15 + 0.3)  # clear of the hole by the solver's footprint (reach + margin)
-    assert far.any() and cm.valid[:, far].all()
+    assert far.any() and cm.rest[:, far].all()
 
 
 def test_arcs_with_both_methods(talos):
     t = generators.step(3.0, 0.05, height=0.1, position=0.3)
     fan = candidate_arcs(t, talos, -0.2, 0.0, 0.0, arcs=3, length=0.3, curvature=(-1, 1), step=0.1)
-    assert fan.valid.all() and fan.states.shape == (3, 3, 3)
+    assert fan.rest.all() and fan.states.shape == (3, 3, 3)
     assert fan.to_dict()["arcs"][0]["rank"] == 1
     json.dumps(fan.to_dict(), allow_nan=False)
     ph = candidate_arcs(t, talos, -0.2, 0.0, 0.0, arcs=1, length=0.1, curvature=(0, 0), step=0.1, method="physics",
                         workers=1)
-    assert ph.valid.all() and ph.method == "physics"
+    assert ph.rest.all() and ph.method == "physics"
     np.testing.assert_allclose(ph.A[0], fan.A[1, :1], atol=0.05)
 
 
@@ -113,5 +113,5 @@ def test_cli_map_with_the_real_solver(capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 0, err
     cm = CostMap.load(tmp_path / "m.npz")
-    assert cm.valid.sum() == 100 and "100 states (robot fits) done in" in out and "100 valid (100.0%)" in out
+    assert cm.rest.sum() == 100 and "100 states (robot fits) done in" in out and "100 valid (100.0%)" in out
     assert (tmp_path / "m_A.png").exists()

@@ -34,7 +34,7 @@ def small_costmap(a_values, fits=None, yaws=(0.0,)):
               "G": per(np.zeros_like(a)), "O": per(np.zeros_like(a)), "A": per(a)}
     reason = np.where(fits, np.where(valid, 0, 2), 1).astype(np.int16)[None].repeat(n, axis=0)
     return CostMap(yaws=yaws, resolution=0.25, origin=(1.0, -2.0), stride=1, method="quasistatic", robot="test",
-                   flipper_names=(), layers=layers, valid=valid[None].repeat(n, axis=0), reason_code=reason,
+                   flipper_names=(), layers=layers, rest=valid[None].repeat(n, axis=0), reason_code=reason,
                    reasons=("", "the robot does not fit here", "tipped over"), fits=fits)
 
 
@@ -92,10 +92,10 @@ def test_costmap_bag_holds_every_layer(tmp_path, name):
     for summary in ("worst_G", "worst_O", "worst_A", "worst_C", "best_C", "best_yaw", "valid_fraction",
                     "unstable_fraction"):
         np.testing.assert_array_equal(dem_layer(grid, summary), cm[summary].astype(np.float32))
-    np.testing.assert_array_equal(dem_layer(grid, "valid"), cm.valid.any(axis=0))
+    np.testing.assert_array_equal(dem_layer(grid, "valid"), cm.rest.any(axis=0))
     np.testing.assert_array_equal(dem_layer(grid, "fits"), cm.fits)
     np.testing.assert_array_equal(dem_layer(grid, "A_yaw90"), cm["A"][1].astype(np.float32))
-    np.testing.assert_array_equal(dem_layer(grid, "valid_yaw0"), cm.valid[0])
+    np.testing.assert_array_equal(dem_layer(grid, "valid_yaw0"), cm.rest[0])
     header = grid.header if hasattr(grid, "header") else grid.info.header
     assert header.frame_id == "odom" and header.stamp.sec == 2
     msgtype, occ = got["/map"]

@@ -139,7 +139,7 @@ def test_ray_equals_local_on_a_multi_tile_map_with_edge_tiles(talos, dem, ray_in
     first = np.s_[:, :2 * TILE, :2 * TILE]
     for name in untiled.layers:
         np.testing.assert_array_equal(untiled.layers[name][first], local.layers[name][first], err_msg=name)
-    np.testing.assert_array_equal(untiled.valid, local.valid)
+    np.testing.assert_array_equal(untiled.rest, local.rest)
     # from a GeoTIFF, each task reading its window through rasterio: the map of the loaded DEM (whose
     # origin comes back from the file's geotransform within an ulp of the original)
     pytest.importorskip("rasterio")
@@ -164,7 +164,7 @@ def test_unknown_cells_across_a_tile_border(talos, dem, ray_instance, tmp_path):
     text = np.array(got.reasons)[got.reason_code]
     unknown = np.char.startswith(text, "unknown terrain")
     assert unknown[:, 2 * TILE - 3:2 * TILE, :].any() and unknown[:, 2 * TILE:2 * TILE + 3, :].any()
-    assert got.valid.any()
+    assert got.rest.any()
 
 
 def _parent(pid: int) -> int:

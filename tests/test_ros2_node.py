@@ -204,7 +204,7 @@ def test_one_metre_move_resolves_only_new_cells(ros):
     for name in after.layer_names:
         a, b = before.layers[name][(slice(None),) + old], after.layers[name][(slice(None),) + new]
         assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), name  # bit for bit (NaN included)
-    np.testing.assert_array_equal(before.valid[(slice(None),) + old], after.valid[(slice(None),) + new])
+    np.testing.assert_array_equal(before.rest[(slice(None),) + old], after.rest[(slice(None),) + new])
     g0, g1 = _grid(ros["first"]), _grid(moved)
     np.testing.assert_array_equal(g0[old], g1[new])
 

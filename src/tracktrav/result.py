@@ -334,8 +334,9 @@ class BatchAssessment:
     flipper_in_contact, flipper_at_limit : ndarray (N, n), bool.
     bogie_angles : ndarray (N, n_bogies), radians. com : ndarray (N, 3).
     converged : ndarray (N,), bool. steps : ndarray (N,), int.
-    valid : ndarray (N,), bool: the row holds a stable state (any status); reason : list of N
-        strings ("" for a rest). status : list of N strings, one of `STATUSES` or "invalid".
+    valid : ndarray (N,), bool: the row holds a stable state with values (any status but
+        ``left_terrain`` and ``invalid``); ``rest`` (a property) says which rows came to rest.
+    reason : list of N strings ("" for a rest). status : list of N `Status`.
     contacts : list of N arrays (K_i, 3).
     drift_modelled : bool.
     timings : dict stage -> ndarray (N,), milliseconds (physics), or totals for the batch.
@@ -375,6 +376,11 @@ class BatchAssessment:
 
     def __len__(self) -> int:
         return len(self.states)
+
+    @property
+    def rest(self) -> np.ndarray:
+        """(N,) bool: the robot came to rest (`Status.REST`), the only traversable status."""
+        return np.fromiter((s == Status.REST for s in self.status), bool, len(self.status))
 
     @classmethod
     def empty(cls, method: str, states: np.ndarray, flipper_names: Sequence[str], n_bogies: int,

@@ -238,7 +238,7 @@ def _predict_map(terrain_path, model_file, robot, output, yaws, stride, compare,
     seconds = time.perf_counter() - start
     cm.save(output)
     states = int(cm.fits.sum()) * cm.n_yaw
-    valid = int(cm.valid.sum())
+    valid = int(cm.rest.sum())
     import numpy as np
 
     inside = int(np.nansum(cm.layers["in_range"]))

@@ -115,8 +115,8 @@ def _write_outputs(cm, t, r, output, method, seconds, tif, png, bag, ros, nav2, 
     cm.save(output)
     rows, cols = cm.shape
     n_fit = int(cm.fits.sum()) * cm.n_yaw
-    valid = int(cm.valid.sum())
-    unstable = int((cm.valid & (cm.layers["A"] > 1)).sum())
+    valid = int(cm.rest.sum())
+    unstable = int((cm.rest & (cm.layers["A"] > 1)).sum())
     took = "" if seconds is None else f" done in {seconds:.1f} s"
     typer.echo(f"wrote {output}: {rows} x {cols} cells at {cm.resolution:g} m x {cm.n_yaw} yaws ({r.name}, "
                f"{method}); {n_fit} states (robot fits){took}, {valid} valid "

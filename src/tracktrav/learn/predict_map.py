@@ -131,7 +131,7 @@ def predict_map(model: MobilityModel, terrain: Terrain, yaws=16, stride=1, *, co
     reason_code = np.where(valid, 0, 2).astype(np.int16)
     reason_code[:, ~fits] = 1
     return CostMap(yaws=yaw_list, resolution=res * stride, origin=terrain.origin, stride=stride, method=METHOD,
-                   robot=model.robot_name, flipper_names=flippers, layers=layers, valid=valid,
+                   robot=model.robot_name, flipper_names=flippers, layers=layers, rest=valid,
                    reason_code=reason_code, reasons=(REASON_VALID, REASON_NO_FIT, REASON_UNKNOWN),
                    fits=fits, cost_scales=scales)
 
@@ -160,7 +160,7 @@ def compare_maps(learnt: CostMap, solver: CostMap, targets=COST_LAYERS) -> dict:
     values, "mae", "band_coverage": share of the solver's values inside the learnt band}}
     """
     check_comparable(learnt.shape, learnt.resolution, learnt.origin, learnt.n_yaw, solver)
-    both = learnt.valid & solver.valid
+    both = learnt.rest & solver.rest
     out = {}
     for t in targets:
         if t not in learnt.layers or band_layer(t, "lo") not in learnt.layers:

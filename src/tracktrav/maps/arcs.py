@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from .._typing import ArrayLike, Triple
 from .._checks import (check_finite_float, check_memory, check_method, check_options, check_positive, check_robot,
                        check_terrain)
@@ -107,7 +108,9 @@ class ArcFan:
     curvatures : ndarray (n,), 1/m. s : ndarray (m,), sample arc lengths, metres.
     states : ndarray (n, m, 3), the prescribed (x, y, yaw) along each arc.
     G, O, A, C : ndarray (n, m): the costs and the combined cost (NaN where invalid).
-    valid : ndarray (n, m), bool. reasons : list of n lists of m str ("" when valid).
+    rest : ndarray (n, m), bool: the robot came to rest at the state (its values count; the JSON
+        keeps the key ``valid``, and the attribute ``valid`` is a deprecated alias).
+    reasons : list of n lists of m str ("" at rest).
     method, robot : the stabiliser and the robot's name. cost_scales : of C.
     """
 
@@ -119,7 +122,7 @@ class ArcFan:
     O: np.ndarray  # noqa: E741
     A: np.ndarray
     C: np.ndarray
-    valid: np.ndarray
+    rest: np.ndarray
     reasons: list
     method: str
     robot: str
@@ -132,23 +135,23 @@ class ArcFan:
     def _stat(self, values, fn) -> np.ndarray:
         out = np.full(self.n_arcs, np.nan)
         for i in range(self.n_arcs):
-            v = values[i][self.valid[i]]
+            v = values[i][self.rest[i]]
             if v.size:
                 out[i] = fn(v)
         return out
 
     def max(self, cost: str) -> np.ndarray:
-        """(n,) maximum of ``cost`` ("G", "O", "A", "C") over each arc's valid states (NaN if none)."""
+        """(n,) maximum of ``cost`` ("G", "O", "A", "C") over each arc's states at rest (NaN if none)."""
         return self._stat(getattr(self, cost), np.max)
 
     def mean(self, cost: str) -> np.ndarray:
-        """(n,) mean of ``cost`` over each arc's valid states (NaN if none)."""
+        """(n,) mean of ``cost`` over each arc's states at rest (NaN if none)."""
         return self._stat(getattr(self, cost), np.mean)
 
     @property
     def any_invalid(self) -> np.ndarray:
         """(n,) bool: some state of the arc is invalid."""
-        return ~self.valid.all(axis=1)
+        return ~self.rest.all(axis=1)
 
     @property
     def any_unstable(self) -> np.ndarray:
@@ -188,13 +191,13 @@ class ArcFan:
             arcs.append({
                 "rank": int(rank[i]), "index": int(i), "curvature": float(self.curvatures[i]),
                 "radius": num(1 / self.curvatures[i]) if self.curvatures[i] != 0 else None,
-                "n_states": int(len(self.s)), "n_valid": int(self.valid[i].sum()),
+                "n_states": int(len(self.s)), "n_valid": int(self.rest[i].sum()),
                 "any_invalid": bool(self.any_invalid[i]), "any_unstable": bool(self.any_unstable[i]),
                 "score": num(score[i]), **{k: num(v[i]) for k, v in stats.items()},
                 "end": {"x": float(end[0]), "y": float(end[1]), "yaw_deg": float(np.degrees(end[2]))},
                 "invalid_reasons": sorted({r for r in self.reasons[i] if r}),
                 "states": [{"s": float(self.s[j]), "x": float(self.states[i, j, 0]), "y": float(self.states[i, j, 1]),
-                            "yaw_deg": float(np.degrees(self.states[i, j, 2])), "valid": bool(self.valid[i, j]),
+                            "yaw_deg": float(np.degrees(self.states[i, j, 2])), "valid": bool(self.rest[i, j]),
                             "G": num(self.G[i, j]), "O": num(self.O[i, j]), "A": num(self.A[i, j]),
                             "C": num(self.C[i, j])} for j in range(len(self.s))],
             })
@@ -238,6 +241,9 @@ def _check_inside(terrain: Terrain, robot: RobotModel, options: AssessOptions, s
         f"{longer}arc {i} of {len(curvatures)} (curvature {curvatures[i]:g} 1/m) leaves the map at s = "
         f"{s[j]:.2f} m, (x={states[i, j, 0]:.2f}, y={states[i, j, 1]:.2f}): {where}; shorten the length, "
         f"move the start or narrow the curvature range")
+
+
+renamed_field(ArcFan, "valid", "rest", "valid means 'has values' in every other result")
 
 
 def candidate_arcs(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: float, *, arcs: int = 9,
@@ -289,5 +295,5 @@ def candidate_arcs(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw:
     G, O, A = grid(batch.G), grid(batch.O), grid(batch.A)  # noqa: E741
     reasons = [list(batch.reason[i * m:(i + 1) * m]) for i in range(n)]
     return ArcFan(start=start, curvatures=curvatures, s=s, states=states, G=G, O=O, A=A,
-                  C=combined_cost(G, O, A, scales), valid=ok, reasons=reasons, method=method, robot=robot.name,
+                  C=combined_cost(G, O, A, scales), rest=ok, reasons=reasons, method=method, robot=robot.name,
                   cost_scales=scales)

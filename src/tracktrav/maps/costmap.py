@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from .._typing import ArrayLike, PathLike, Triple
 from .._checks import check_memory, check_method, check_options, check_robot, check_terrain
 from ..errors import InputError
@@ -95,8 +96,10 @@ class CostMap:
     method : the stabiliser. robot : the robot's name. flipper_names : tuple of n names.
     layers : {name: ndarray (n_yaw, rows, cols), float64}: ``z`` (m), ``roll``, ``pitch`` (rad),
         ``G`` (m), ``O``, ``A``, and ``flipper_<name>`` (rad) for each flipper; NaN where invalid.
-    valid : ndarray (n_yaw, rows, cols), bool.
-    reason_code : ndarray (n_yaw, rows, cols), int16, index into ``reasons`` (0 = valid).
+    rest : ndarray (n_yaw, rows, cols), bool: the state's values count, the robot came to rest there
+        (a learnt map: the model could predict the state). Files and ROS layers keep the key
+        ``valid`` for it; the attribute ``valid`` is a deprecated alias.
+    reason_code : ndarray (n_yaw, rows, cols), int16, index into ``reasons`` (0 = at rest).
     reasons : tuple of str: why states are invalid (``reasons[0] == ""``).
     fits : ndarray (rows, cols), bool: the robot fits on the cell (elsewhere nothing was assessed).
     cost_scales : scales of the combined cost C (`maps.scoring`).
@@ -111,7 +114,7 @@ class CostMap:
     robot: str
     flipper_names: tuple[str, ...]
     layers: dict[str, np.ndarray]
-    valid: np.ndarray
+    rest: np.ndarray
     reason_code: np.ndarray
     reasons: tuple[str, ...]
     fits: np.ndarray
@@ -125,14 +128,14 @@ class CostMap:
         object.__setattr__(self, "reasons", tuple(self.reasons))
         object.__setattr__(self, "cost_scales", check_cost_scales(self.cost_scales))
         shape = (len(self.yaws),) + tuple(np.shape(self.fits))
-        for name, values in list(self.layers.items()) + [("valid", self.valid), ("reason_code", self.reason_code)]:
+        for name, values in list(self.layers.items()) + [("rest", self.rest), ("reason_code", self.reason_code)]:
             if np.shape(values) != shape:
                 raise InputError(f"cost map layer {name} must have shape {shape} (n_yaw, rows, cols), "
                                  f"got {np.shape(values)}")
         missing = [n for n in self.layer_names if n not in self.layers]
         if missing:
             raise InputError(f"cost map is missing layer(s) {', '.join(missing)}")
-        object.__setattr__(self, "summary", aggregate(self.layers, self.valid, self.yaws, self.cost_scales))
+        object.__setattr__(self, "summary", aggregate(self.layers, self.rest, self.yaws, self.cost_scales))
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -167,14 +170,15 @@ class CostMap:
                 np.where(inside, c, -1).astype(np.int64))
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """A per-yaw layer (``"G"``, ``"flipper_front_left"``, ``"valid"``, ...) or a summary (``"worst_A"``)."""
+        """A per-yaw layer (``"G"``, ``"flipper_front_left"``, ``"rest"`` or its file name ``"valid"``, ...)
+        or a summary (``"worst_A"``)."""
         if name in self.layers:
             return self.layers[name]
-        if name == "valid":
-            return self.valid
+        if name in ("rest", "valid"):
+            return self.rest
         if name in self.summary:
             return self.summary[name]
-        known = list(self.layers) + ["valid"] + list(self.summary)
+        known = list(self.layers) + ["rest", "valid"] + list(self.summary)
         raise InputError(f"cost map has no layer {name!r}; known: {', '.join(known)}")
 
     # ------------------------------------------------------------------ files
@@ -198,6 +202,9 @@ class CostMap:
         from .io import load_costmap
 
         return load_costmap(path)
+
+
+renamed_field(CostMap, "valid", "rest", "valid means 'has values' in every other result")
 
 
 def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_rows,
@@ -323,7 +330,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
             bar.update(len(states))
     return CostMap(yaws=yaw_list, resolution=grid.resolution, origin=grid.origin, stride=grid.stride,
                    method=method, robot=robot.name, flipper_names=tuple(f.name for f in robot.flippers),
-                   layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=fits,
+                   layers=layers, rest=valid, reason_code=reason_code, reasons=tuple(reasons), fits=fits,
                    cost_scales=scales)
 
 

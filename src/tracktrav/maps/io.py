@@ -56,7 +56,7 @@ def write_npz(costmap, path: Path) -> None:
         "origin": costmap.origin, "stride": np.int64(costmap.stride), "method": np.asarray(costmap.method),
         "robot": np.asarray(costmap.robot), "flipper_names": np.asarray(costmap.flipper_names, dtype=str),
         "cost_scales": np.asarray(costmap.cost_scales.as_tuple()), "reasons": np.asarray(json.dumps(costmap.reasons)),
-        "valid": costmap.valid, "reason_code": costmap.reason_code, "fits": costmap.fits,
+        "valid": costmap.rest, "reason_code": costmap.reason_code, "fits": costmap.fits,
     }
     arrays.update(costmap.layers)
     arrays.update(costmap.summary)
@@ -91,7 +91,7 @@ def load_costmap(path: PathLike) -> "CostMap":
             return CostMap(yaws=data["yaws"], resolution=float(data["resolution"]), origin=data["origin"],
                            stride=int(data["stride"]), method=str(data["method"]), robot=str(data["robot"]),
                            flipper_names=flippers, layers={n: np.array(data[n], dtype=float) for n in names},
-                           valid=data["valid"].astype(bool), reason_code=data["reason_code"].astype(np.int16),
+                           rest=data["valid"].astype(bool), reason_code=data["reason_code"].astype(np.int16),
                            reasons=tuple(json.loads(str(data["reasons"]))), fits=data["fits"].astype(bool),
                            cost_scales=tuple(float(v) for v in data["cost_scales"]))
     except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as exc:

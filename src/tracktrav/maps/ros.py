@@ -91,12 +91,12 @@ def gridmap_layers(costmap, terrain: Terrain | None = None, per_yaw: bool = Fals
     if terrain is not None:
         layers["elevation"] = elevation_under(costmap, terrain)
     layers.update({name: np.asarray(v, dtype=float) for name, v in costmap.summary.items()})
-    layers["valid"] = costmap.valid.any(axis=0).astype(float)
+    layers["valid"] = costmap.rest.any(axis=0).astype(float)
     layers["fits"] = costmap.fits.astype(float)
     if per_yaw:
         combined = combined_cost(costmap["G"], costmap["O"], costmap["A"], costmap.cost_scales)
         per = {"G": costmap["G"], "O": costmap["O"], "A": costmap["A"], "C": combined,
-               "valid": costmap.valid.astype(float)}
+               "valid": costmap.rest.astype(float)}
         for name, values in per.items():
             for k, yaw in enumerate(costmap.yaws):
                 layers[f"{name}{yaw_suffix(yaw)}"] = np.asarray(values[k], dtype=float)
@@ -112,7 +112,7 @@ def occupancy_from_costmap(costmap, mapping: OccupancyMapping | None = None,
     known = costmap.fits.copy()
     if terrain is not None:
         known &= np.isfinite(elevation_under(costmap, terrain))
-    any_valid = costmap.valid.any(axis=0)
+    any_valid = costmap.rest.any(axis=0)
     scaled = np.floor(100.0 * np.clip(np.nan_to_num(values, nan=0.0), 0.0, None) / lethal)
     occ = np.where(np.nan_to_num(values, nan=-np.inf) >= lethal, LETHAL, np.minimum(scaled, 99))
     occ = np.where(any_valid & np.isfinite(values), occ, LETHAL if mapping.invalid == "lethal" else UNKNOWN)

@@ -229,7 +229,7 @@ class SiteMap:
         return CostMap(yaws=self.yaws, resolution=self.resolution,
                        origin=self.origin + self.resolution * np.array([c0, r0], dtype=float), stride=self.stride,
                        method=self.method, robot=self.robot, flipper_names=self.flipper_names, layers=layers,
-                       valid=np.asarray(g["valid"][:, r0:r1, c0:c1]),
+                       rest=np.asarray(g["valid"][:, r0:r1, c0:c1]),
                        reason_code=np.asarray(g["reason_code"][:, r0:r1, c0:c1]), reasons=self.reasons,
                        fits=np.asarray(g["fits"][r0:r1, c0:c1]), cost_scales=self.cost_scales)
 
@@ -249,7 +249,7 @@ class SiteMap:
         layers = {name: np.asarray(g[name][sel]) for name in self.layer_names}
         return CostMap(yaws=self.yaws, resolution=self.resolution * step, origin=self.origin,
                        stride=self.stride * step, method=self.method, robot=self.robot,
-                       flipper_names=self.flipper_names, layers=layers, valid=np.asarray(g["valid"][sel]),
+                       flipper_names=self.flipper_names, layers=layers, rest=np.asarray(g["valid"][sel]),
                        reason_code=np.asarray(g["reason_code"][sel]), reasons=self.reasons,
                        fits=np.asarray(g["fits"][sel[1:]]), cost_scales=self.cost_scales)
 

@@ -307,7 +307,7 @@ class RollingCostMap:
         codes[sl] = self.reason_code[src]
         return CostMap(yaws=yaws, resolution=grid.resolution, origin=grid.origin, stride=grid.stride,
                        method=self.method, robot=self.robot.name, flipper_names=tuple(f.name for f in self.robot.flippers),
-                       layers=layers, valid=valid, reason_code=codes, reasons=tuple(self.reasons), fits=grid.fits)
+                       layers=layers, rest=valid, reason_code=codes, reasons=tuple(self.reasons), fits=grid.fits)
 
     def nbytes(self) -> int:
         return int(sum(v.nbytes for v in self.layers.values()) + self.valid.nbytes + self.reason_code.nbytes)

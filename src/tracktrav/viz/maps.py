@@ -217,7 +217,7 @@ def arcs_png(terrain, fan, path, *, cost: str = "C", title: str | None = None) -
         lc = LineCollection(segs, cmap=cmap, norm=norm, linewidths=4.5 if i == best else 2.2, zorder=3)
         lc.set_array(np.ma.masked_invalid(seg_values))
         ax.add_collection(lc)
-        bad = ~fan.valid[i]
+        bad = ~fan.rest[i]
         if bad.any():
             ax.plot(fan.states[i, bad, 0], fan.states[i, bad, 1], "x", color="red", ms=6, mew=1.5, zorder=4)
         end = fan.states[i, -1]
