@@ -390,7 +390,7 @@ def test_only_a_rest_is_traversable_whatever_new_status_the_solver_adds(talos, m
     ev = evaluate_module.StateEvaluator(_flat(), talos, "quasistatic", __import__("tracktrav").AssessOptions(),
                                         PlanWeights(), (0.0, 0.0), 0.0, 72)
     rows = ev.rows(np.column_stack([np.linspace(-1, 1, 6), np.zeros(6), np.zeros(6)]))
-    assert ev.ok[rows].tolist() == [True, False] * 3
+    assert ev.traversable[rows].tolist() == [True, False] * 3
     assert [ev.status[r] for r in rows] == ["rest", "slides"] * 3
 
 
@@ -401,7 +401,7 @@ class _AnalyticEvaluator:
         self.z, self.pitch = z, pitch
         self.states = np.zeros((0, 3))
         self.pose = np.zeros((0, 6))
-        self.ok = np.zeros(0, bool)
+        self.traversable = np.zeros(0, bool)
 
     def rows(self, states):
         base = len(self.states)
@@ -409,7 +409,7 @@ class _AnalyticEvaluator:
         pose = np.column_stack([x, states[:, 1], self.z(x), np.zeros(len(x)), self.pitch(x), states[:, 2]])
         self.states = np.concatenate([self.states, states])
         self.pose = np.concatenate([self.pose, pose])
-        self.ok = np.concatenate([self.ok, np.ones(len(x), bool)])
+        self.traversable = np.concatenate([self.traversable, np.ones(len(x), bool)])
         return np.arange(base, base + len(states))
 
 

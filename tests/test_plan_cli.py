@@ -32,7 +32,8 @@ def test_plan_writes_json_png_and_html(plane_file, tmp_path, capsys):
     assert first["path"] == {"x": -1.5, "y": 0.0, "yaw_deg": 0.0}
     assert math.hypot(last["path"]["x"] - 1.5, last["path"]["y"] - 0.4) <= 0.2 / math.sqrt(2) + 1e-9
     assert len(first["flippers_deg"]) == 4 and all(w["status"] == "rest" for w in d["waypoints"])
-    assert d["stats"]["states_evaluated"] > 0 and "search" in d["stats"]["seconds"]
+    assert d["stats"]["states_evaluated"] > 0 and "search" in d["stats"]["timings_ms"]
+    assert d["stats"]["timings_ms"]["total"] == pytest.approx(1e3 * d["stats"]["seconds"]["total"])
     assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     html = (tmp_path / "p.html").read_text()
     # one frame per waypoint in the viewer

@@ -87,11 +87,11 @@ def continuous(evaluator, a: np.ndarray, b: np.ndarray, d: np.ndarray, *, wheel:
         mid = (sa + sb) / 2
         mid[:, 2] = sa[:, 2] + np.angle(np.exp(1j * (sb[:, 2] - sa[:, 2]))) / 2
         m = evaluator.rows(mid)
-        ok[owner[~evaluator.ok[m]]] = False
+        ok[owner[~evaluator.traversable[m]]] = False
         owner = np.concatenate([owner, owner])
         a, b = np.concatenate([a, m]), np.concatenate([m, b])
         d = np.concatenate([d, d]) / 2
-        keep = ok[owner] & evaluator.ok[a] & evaluator.ok[b]
+        keep = ok[owner] & evaluator.traversable[a] & evaluator.traversable[b]
         owner, a, b, d = owner[keep], a[keep], b[keep], d[keep]
         bad = breaks(evaluator.pose, a, b, d, wheel, d_min)
         owner, a, b, d = owner[bad], a[bad], b[bad], d[bad]

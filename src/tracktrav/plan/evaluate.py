@@ -90,7 +90,9 @@ class StateEvaluator:
     ----------
     evaluated : states handed to the stabiliser. hits : lookups answered by the cache.
     batches : stabiliser calls. seconds : wall time inside the stabiliser.
-    ok, rate, G, O, A : per stored row (see `rows`). status, reason : lists of str per row.
+    traversable, rate, G, O, A : per stored row (see `rows`); pose (x, y, z, roll, pitch, yaw),
+    flipper_angles, bogie_angles, flipper_in_contact : the names of `tracktrav.result.BatchAssessment`.
+    status, reason : lists per row.
     """
 
     def __init__(self, terrain: Terrain, robot: RobotModel, method: str, options: AssessOptions,
@@ -110,9 +112,9 @@ class StateEvaluator:
         nf, nb = robot.n_flippers, len(robot.bogie_tracks)
         self._cap = 0
         self._n = 0
-        self._fields = {"ok": (bool, ()), "rate": (float, ()), "G": (float, ()), "O": (float, ()), "A": (float, ()),
-                        "pose": (float, (6,)), "flippers": (float, (nf,)), "bogies": (float, (nb,)),
-                        "in_contact": (bool, (nf,)), "states": (float, (3,))}
+        self._fields = {"traversable": (bool, ()), "rate": (float, ()), "G": (float, ()), "O": (float, ()), "A": (float, ()),
+                        "pose": (float, (6,)), "flipper_angles": (float, (nf,)),
+                        "bogie_angles": (float, (nb,)), "flipper_in_contact": (bool, (nf,)), "states": (float, (3,))}
         for name, (dtype, shape) in self._fields.items():
             setattr(self, name, np.zeros((0,) + shape, dtype))
         self.status: list[str] = []
@@ -203,10 +205,10 @@ class StateEvaluator:
         lo, n = self._n, len(states)
         self._grow(lo + n)
         sl = slice(lo, lo + n)
-        self.ok[sl], self.G[sl], self.O[sl], self.A[sl] = ok, G, O, A
+        self.traversable[sl], self.G[sl], self.O[sl], self.A[sl] = ok, G, O, A
         self.rate[sl] = np.where(ok, self.weights.rates(np.nan_to_num(G), np.nan_to_num(O), np.nan_to_num(A)), np.inf)
-        self.pose[sl], self.flippers[sl], self.bogies[sl] = pose, flippers, bogies
-        self.in_contact[sl], self.states[sl] = in_contact, states
+        self.pose[sl], self.flipper_angles[sl], self.bogie_angles[sl] = pose, flippers, bogies
+        self.flipper_in_contact[sl], self.states[sl] = in_contact, states
         self.status.extend(status)
         self.reason.extend(reason)
         self._n = lo + n

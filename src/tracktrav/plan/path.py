@@ -4,7 +4,8 @@ JSON (`Path.to_dict`, `Path.save`): angles in degrees with ``_deg`` keys, metres
 values are null. Keys: ``found``, ``reason``, ``method``, ``robot``, ``start`` and ``goal``
 ({x, y, yaw_deg}; the goal's yaw is null when any heading was accepted), ``length`` (m driven),
 ``cost``, ``weights``, ``lattice`` (its settings), ``stats`` (states evaluated, cache hits,
-seconds per stage), ``flipper_names``, ``waypoints`` (one object per waypoint: ``s`` (m along
+``timings_ms``: milliseconds per stage; ``seconds``, the same in seconds, is deprecated and goes in
+the next release), ``flipper_names``, ``waypoints`` (one object per waypoint: ``s`` (m along
 the path), ``path`` {x, y, yaw_deg} the prescribed state, ``pose`` {x, y, z, roll_deg,
 pitch_deg, yaw_deg} the stable pose, ``flippers_deg`` (the flipper schedule, in
 ``flipper_names`` order), ``bogies_deg``, ``G``, ``O``, ``A``, ``status``, ``reverse``, ``move``),
@@ -22,6 +23,7 @@ import numpy as np
 from .._files import write_text_atomic
 from ..errors import InputError
 from ..result import json_ready
+from ..status import Status
 
 
 @dataclass(eq=False)
@@ -36,7 +38,9 @@ class Path:
     states : ndarray (W, 3): the prescribed (x, y, yaw) of each waypoint (W = 0 when not found).
     pose : ndarray (W, 6): stable x, y, z, roll, pitch, yaw (m, rad).
     flipper_names : tuple of n names. flipper_angles : ndarray (W, n), rad (Algorithm 2's angles).
-    bogie_angles : ndarray (W, n_bogies), rad. G, O, A : ndarray (W,). status : list of W str.
+    bogie_angles : ndarray (W, n_bogies), rad. G, O, A : ndarray (W,). status : list of W `Status`.
+    x, y, z, roll, pitch, yaw, rest : properties, the columns of ``pose`` and the waypoints at rest,
+        by the names of `tracktrav.result.Assessment` and `BatchAssessment`.
     s : ndarray (W,) metres driven from the start. reverse : ndarray (W,) bool, driving backward.
     moves : list of W str, the kind of move that reached the waypoint ("start" first).
     cost : the path's cost (`tracktrav.plan.weights`). weights, lattice, stats : dicts.
@@ -71,6 +75,19 @@ class Path:
 
     def __len__(self) -> int:
         return len(self.states)
+
+    # the pose's columns by the names every other result uses (`tracktrav.result.Assessment`)
+    x = property(lambda self: self.pose[:, 0], doc="ndarray (W,): stable x of each waypoint, m.")
+    y = property(lambda self: self.pose[:, 1], doc="ndarray (W,): stable y, m.")
+    z = property(lambda self: self.pose[:, 2], doc="ndarray (W,): stable z, m.")
+    roll = property(lambda self: self.pose[:, 3], doc="ndarray (W,): stable roll, rad.")
+    pitch = property(lambda self: self.pose[:, 4], doc="ndarray (W,): stable pitch, rad.")
+    yaw = property(lambda self: self.pose[:, 5], doc="ndarray (W,): stable yaw, rad.")
+
+    @property
+    def rest(self) -> np.ndarray:
+        """(W,) bool: the waypoint is a rest (`Status.REST`)."""
+        return np.array([s == Status.REST for s in self.status], bool)
 
     @property
     def length(self) -> float:

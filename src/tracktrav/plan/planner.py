@@ -1,6 +1,6 @@
 """`plan`: from a DEM, a robot, a start and a goal to a `Path` with its flipper schedule.
 
-Stages (each timed in ``Path.stats["seconds"]``): ``lattice`` (nodes and moves), ``heuristic`` (free
+Stages (each timed in ``Path.stats["timings_ms"]``, milliseconds): ``lattice`` (nodes and moves), ``heuristic`` (free
 nodes and the distance to the goal), ``checks`` (the start and goal states), ``search`` (A*; its
 ``solver`` share is the stabiliser's time) and ``path`` (the waypoints).
 """
@@ -201,7 +201,7 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
     evaluator = StateEvaluator(terrain, robot, method, options, w, lattice.first, lattice.yaw0, headings, workers,
                                a_limit, tall, tall_reason)
     row = int(evaluator.rows(start[None])[0])
-    if not evaluator.ok[row]:
+    if not evaluator.traversable[row]:
         raise InputError(f"start (x={start[0]:.3f}, y={start[1]:.3f}, yaw={math.degrees(start[2]):.1f} deg) is not a "
                          f"traversable rest: {evaluator.status[row]}"
                          f"{': ' + evaluator.reason[row] if evaluator.reason[row] else ''}")
@@ -210,7 +210,7 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
     ks = np.arange(headings) if goal_k is None else np.array([goal_k])
     goal_states = np.column_stack([np.full(len(ks), gx), np.full(len(ks), gy), lattice.heading(ks)])
     goal_rows = evaluator.rows(goal_states)
-    if not evaluator.ok[goal_rows].any():
+    if not evaluator.traversable[goal_rows].any():
         r = int(goal_rows[0])
         what = (f"goal (x={gx:.3f}, y={gy:.3f}, yaw={math.degrees(goal_states[0, 2]):.1f} deg) is not a traversable "
                 f"rest: {evaluator.status[r]}{': ' + evaluator.reason[r] if evaluator.reason[r] else ''}")
@@ -246,6 +246,8 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
     path.stats = {"states_evaluated": evaluator.evaluated, "cache_hits": evaluator.hits, "batches": evaluator.batches,
                   "expanded": int(len(result.expanded)), "pushed": int(result.pushes),
                   "searched_cost": float(searched_cost),
+                  # one time unit in every result: ms; "seconds" is the deprecated copy, for one release
+                  "timings_ms": {k: float(v) * 1e3 for k, v in timings.items()},
                   "seconds": {k: float(v) for k, v in timings.items()}}
     if log is not None:
         log(stats_line(path))
@@ -253,12 +255,11 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
 
 
 def stats_line(path: Path) -> str:
-    """One line: states evaluated, cache hits, nodes expanded and seconds per stage."""
+    """One line: states evaluated, cache hits, nodes expanded and milliseconds per stage."""
     st = path.stats
-    sec = st["seconds"]
-    stages = ", ".join(f"{k} {v:.3f}" for k, v in sec.items())
+    stages = ", ".join(f"{k} {v:.0f}" for k, v in st["timings_ms"].items())
     return (f"{st['states_evaluated']} states evaluated in {st['batches']} batches, {st['cache_hits']} cache hits, "
-            f"{st['expanded']} nodes expanded; seconds: {stages}")
+            f"{st['expanded']} nodes expanded; ms: {stages}")
 
 
 def _path_from(result, lattice, evaluator: StateEvaluator, robot, method, start, goal, w, found) -> Path:
@@ -294,7 +295,7 @@ def _path_from(result, lattice, evaluator: StateEvaluator, robot, method, start,
     explored = np.column_stack(lattice.xy(ei, ej)) if len(ex) else np.zeros((0, 2))
     return Path(found=found, reason=result.reason, method=method, robot=robot.name, start=start, goal=goal,
                 states=states, pose=evaluator.pose[idx], flipper_names=tuple(f.name for f in robot.flippers),
-                flipper_angles=evaluator.flippers[idx], bogie_angles=evaluator.bogies[idx], G=evaluator.G[idx],
+                flipper_angles=evaluator.flipper_angles[idx], bogie_angles=evaluator.bogie_angles[idx], G=evaluator.G[idx],
                 O=evaluator.O[idx], A=evaluator.A[idx], status=[evaluator.status[r] for r in idx], s=s,
                 reverse=np.array(reverse, bool), moves=kinds, cost=result.cost, weights=w.as_dict(), lattice={},
                 explored=explored)

@@ -106,7 +106,7 @@ def _evaluate(lattice, evaluator, fan_list, entries, row_of, continuity):
     prev = np.empty_like(found)
     prev[1:] = found[:-1]
     prev[starts] = first_row
-    ok = evaluator.ok[found] & evaluator.ok[prev]
+    ok = evaluator.traversable[found] & evaluator.traversable[prev]
     if continuity is not None and ok.any():
         both = np.flatnonzero(ok)
         ok[both] = continuous(evaluator, prev[both], found[both], np.concatenate(spans)[both], **continuity)
