@@ -39,3 +39,19 @@ def test_both_methods_answer_in_one_shape(talos, method):
     assert (a.z, a.roll, a.pitch) == (b.z[0], b.roll[0], b.pitch[0])
     with pytest.raises(InputError, match="off map"):
         stable_states(terrain, talos, STATES[1:], method=method, workers=1, strict=True)
+
+
+def test_the_batch_has_the_single_answers_spread_and_support_polygon(talos):
+    from tracktrav.pipeline import add_support_polygons, assess_many
+
+    terrain = gen.rough(4.0, 0.05, roughness=0.05, correlation_length=0.3, rng=3)
+    states = [(0.2, -0.1, 0.4), (-0.3, 0.2, 2.0), (1.9, 0.0, 0.0)]
+    b = assess_many(terrain, talos, states, method="quasistatic", options={"perturb": 2})
+    assert b.support_polygon[0] is None and len(b.support_polygon[2]) == 0  # computed on request only
+    add_support_polygons(b)
+    for i in (0, 1):
+        a = assess(terrain, talos, *states[i], method="quasistatic", options={"perturb": 2})
+        assert b.spread[i] == a.spread and np.isfinite(a.spread)
+        np.testing.assert_array_equal(b.support_polygon[i], a.support_polygon)
+        np.testing.assert_array_equal(b.tipover_angles[i], a.tipover_angles)
+    assert np.isnan(b.spread[2]) and b.rest.tolist() == [s == Status.REST for s in b.status]

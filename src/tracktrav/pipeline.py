@@ -218,8 +218,10 @@ def assess_many(terrain: Terrain, robot: RobotModel, states: ArrayLike, *, metho
     """
     options = _check_inputs(terrain, robot, method, options)
     states = check_states(states)
-    batch = assessments_from_states(stable_states(terrain, robot, states, method=method, options=options,
-                                                  workers=workers, progress=progress), robot, options)
+    b = stable_states(terrain, robot, states, method=method, options=options, workers=workers, progress=progress)
+    batch = assessments_from_states(b, robot, options)
+    if options.perturb:
+        batch.spread[:] = _batch_spread(terrain, robot, states, method, options, workers, b)
     slides = np.flatnonzero(np.array([s == Status.SLIDES for s in batch.status], dtype=bool))
     if options.slides == "physics" and len(slides):  # hand them over: the physics from the quasi-static pose
         p = assess_many(terrain, robot, states[slides], method="physics", options=replace(options, overlay="quasistatic"))
@@ -228,7 +230,32 @@ def assess_many(terrain: Terrain, robot: RobotModel, states: ArrayLike, *, metho
             getattr(batch, name)[slides] = getattr(p, name)
         for k, i in enumerate(slides):
             batch.status[i], batch.reason[i], batch.contacts[i] = p.status[k], p.reason[k], p.contacts[k]
+            batch.support_polygon[i], batch.tipover_angles[i] = p.support_polygon[k], p.tipover_angles[k]
         batch.handed_over[slides] = True
+    return batch
+
+
+def _batch_spread(terrain, robot, states, method, options, workers, b: StableStates) -> np.ndarray:
+    """`perturbation_spread` of every row: ``options.perturb`` more batches from changed starts."""
+    poses = [np.column_stack([b.roll, b.pitch])]
+    for k in range(1, options.perturb + 1):
+        roll = options.overlay_roll + (1 if k % 2 else -1) * PERTURB_ROLL * ((k + 1) // 2)
+        s = stable_states(terrain, robot, states, method=method, workers=workers, keep_contacts=False,
+                          options=replace(options, overlay_roll=float(roll), perturb=0))
+        poses.append(np.column_stack([s.roll, s.pitch]))
+    p = np.stack(poses, axis=1)  # (N, k + 1, 2)
+    return np.max(np.abs(p[:, :, None, :] - p[:, None, :, :]), axis=(1, 2, 3))
+
+
+def add_support_polygons(batch: BatchAssessment) -> BatchAssessment:
+    """Fill ``support_polygon`` and ``tipover_angles`` of the rows that lack them (None: the
+    quasi-static rows, whose kernel keeps only A) from their contacts and centre of mass, with
+    `tracktrav.costs.angle_stability` (about 40 us per row); returns ``batch``."""
+    for i, polygon in enumerate(batch.support_polygon):
+        if polygon is None:
+            s = angle_stability(batch.contacts[i], batch.com[i]) if len(batch.contacts[i]) else None
+            batch.support_polygon[i] = s.polygon if s is not None else np.zeros((0, 3))
+            batch.tipover_angles[i] = s.angles if s is not None else np.zeros(0)
     return batch
 
 
@@ -266,5 +293,7 @@ def assessments_from_states(b: StableStates, robot: RobotModel, options: AssessO
     batch.status = list(b.status)
     if b.contacts is not None:
         batch.contacts = [c if h else np.zeros((0, 3)) for c, h in zip(b.contacts, has)]
+    batch.support_polygon = [None if h else np.zeros((0, 3)) for h in has]  # see `add_support_polygons`
+    batch.tipover_angles = [None if h else np.zeros(0) for h in has]
     batch.timings = {"total": np.sum(list(b.timings.values()), axis=0)} if b.timings else {}
     return batch

@@ -342,6 +342,10 @@ class BatchAssessment:
     timings : dict stage -> ndarray (N,), milliseconds (physics), or totals for the batch.
     handed_over : ndarray (N,), bool: rows the quasi-static method handed to the physics
         (`AssessOptions.slides = "physics"`).
+    spread : ndarray (N,), rad: `Assessment.spread` per row (NaN unless ``AssessOptions.perturb``).
+    support_polygon, tipover_angles : lists of N arrays (M_i, 3) and (M_i,) as in `Assessment`;
+        None for a row whose polygon was not computed (quasi-static rows: the kernel keeps only A;
+        `tracktrav.pipeline.add_support_polygons` computes them, about 40 us per row).
     """
 
     method: str
@@ -373,6 +377,9 @@ class BatchAssessment:
     timings: dict[str, np.ndarray] = field(default_factory=dict)
     status: list[str] = field(default_factory=list)
     handed_over: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    spread: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    support_polygon: list = field(default_factory=list)
+    tipover_angles: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.states)
@@ -395,7 +402,8 @@ class BatchAssessment:
                    bogie_angles=nan(n, n_bogies), com=nan(n, 3), converged=np.zeros(n, bool),
                    steps=np.zeros(n, np.int64), valid=np.zeros(n, bool), reason=["not computed"] * n,
                    contacts=[np.zeros((0, 3)) for _ in range(n)], drift_modelled=drift_modelled,
-                   status=[Status.INVALID] * n, handed_over=np.zeros(n, bool))
+                   status=[Status.INVALID] * n, handed_over=np.zeros(n, bool), spread=nan(n),
+                   support_polygon=[np.zeros((0, 3)) for _ in range(n)], tipover_angles=[np.zeros(0) for _ in range(n)])
 
     def set_row(self, i: int, a: Assessment) -> None:
         """Store one `Assessment` as row ``i``."""
@@ -413,5 +421,7 @@ class BatchAssessment:
         self.status[i] = a.status
         self.handed_over[i] = a.handed_over
         self.contacts[i] = a.contacts
+        self.spread[i] = a.spread
+        self.support_polygon[i], self.tipover_angles[i] = a.support_polygon, a.tipover_angles
         for stage, ms in a.timings.items():
             self.timings.setdefault(stage, np.full(len(self), np.nan))[i] = ms
