@@ -1,7 +1,7 @@
 """Algorithm 2 of the paper: lower each flipper by its increment until it touches the terrain or
 reaches its limit, all flippers in one loop, with the chassis held where Algorithm 1 left it.
 
-Both follow the grazing rule of `tracktrav.quasistatic._flippers` (a flipper is in contact where
+Both follow the grazing rule of `tracktrav.quasistatic.GRAZE` (a flipper is in contact where
 its hull comes within `GRAZE` of the surface, vertically): they collide with the height field
 raised by GRAZE (`grazing_field`). Two implementations give the same angles (within the bisection
 tolerance; the tests hold them to it on planes, steps, stairs and rough patches):
@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
-from ..quasistatic._flippers import GRAZE
+from ..quasistatic import GRAZE
 from .flippers import flipper_contacts
 from .scene import PatchFrame, Scene
 

@@ -13,9 +13,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .._checks import usable_states
+from .._checks import check_options, check_robot, check_states, check_terrain, usable_states
 from .._procs import die_with_parent
-from ..errors import TracktravError
+from ..errors import InputError, TracktravError
 from ..options import AssessOptions
 from ..progress import ProgressBar
 from ..result import StableStates
@@ -60,14 +60,14 @@ def _rows(terrain, robot, options, states, indices, strict=False):
     return out
 
 
-def stable_states(terrain: Terrain, robot: RobotModel, states: np.ndarray, options: AssessOptions, *,
+def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOptions | dict | None = None, *,
                   workers: int | None = None, progress: bool = False, keep_contacts: bool = True,
                   strict: bool = False) -> StableStates:
-    """Physics stable states of checked (N, 3) states (x, y metres, yaw radians).
+    """Physics stable states of (N, 3) states (x, y metres, yaw radians).
 
     Parameters
     ----------
-    terrain, robot, options : checked inputs (`tracktrav.pipeline.stable_states` checks them).
+    terrain, robot : Terrain, RobotModel. options : AssessOptions or a dict of its fields.
     workers : processes (default: all cores; 1 = in this process).
     progress : show a progress bar.
     keep_contacts : accepted for the common contract; physics rows always keep their contacts.
@@ -78,11 +78,15 @@ def stable_states(terrain: Terrain, robot: RobotModel, states: np.ndarray, optio
     StableStates with ``underside``, ``vicinity``, ``speed_history`` and ``stages`` per row and
     ``timings`` of `STAGES` (ms); no fused costs.
     """
+    check_terrain(terrain)
+    check_robot(robot)
+    options = check_options(options)
+    states = check_states(states)
     rows: list = [""] * len(states)
     finite = usable_states(states)
     for i in np.nonzero(~finite)[0]:
         if strict:
-            raise TracktravError(REASON_NOT_FINITE)
+            raise InputError(REASON_NOT_FINITE)
         rows[i] = REASON_NOT_FINITE
     todo = np.nonzero(finite)[0]
     workers = (os.cpu_count() or 1) if workers is None else max(1, int(workers))

@@ -4,7 +4,7 @@ where Algorithm 1 left them, from the compiled robot and the DEM's surface (no M
 With the chassis fixed, lowering a flipper until it touches the terrain is pure geometry: the
 flipper's hull (the same vertices MuJoCo collides) turns about its hinge until it meets the DEM's
 triangulated surface (the same triangles MuJoCo's height field has). The quasi-static solver's
-exact first-contact kernel (`tracktrav.quasistatic._flippers.first_contact`, with its grazing
+exact first-contact kernel (`tracktrav.quasistatic.first_contact`, with its grazing
 rule: in contact within `GRAZE` of the surface, vertically) answers it; this module only feeds it
 the pose the physics settle ended with.
 """
@@ -16,7 +16,7 @@ import math
 import numba
 import numpy as np
 
-from ..quasistatic._flippers import AT_LIMIT, CONTACT, first_contact, flipper_frame
+from ..quasistatic import AT_LIMIT, CONTACT, first_contact, flipper_frame
 from ..robot.compiled import compile_robot
 from ..robot.model import RobotModel
 from ..terrain.surface import FOOTPRINT_OK, footprint_code, grid_of

@@ -24,7 +24,7 @@ from ..result import TIP_ANGLE, StableState, StableStates
 from ..robot.compiled import CompiledRobot, compile_robot
 from ..robot.geometry import body_poses
 from ..robot.model import RobotModel
-from ..status import Status
+from ..status import WITH_VALUES, Status
 from ..terrain.dem import Terrain
 from ..terrain.surface import FOOTPRINT_OFF_MAP, FOOTPRINT_REASONS, FOOTPRINT_UNKNOWN, grid_of
 from ..transforms import matrix_from_rpy
@@ -58,6 +58,9 @@ REASONS = {
 RESULTS = (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED, K.S_LEFT_TERRAIN, K.S_SLIDES)
 #: the kernel statuses with a pose (z, roll, pitch, costs)
 POSED = (K.S_REST, K.S_NOT_CONVERGED, K.S_TIPPED, K.S_SLIDES)
+# the sets above as lookup tables over the codes (np.isin costs some 80 us a call: a single state's tenth)
+_IS_POSED, _IS_RESULT, _IS_TESTED = (np.isin(np.arange(K.S_SLIDES + 1), codes) for codes in
+                                     (POSED, RESULTS, (K.S_REST, K.S_SLIDES)))
 #: the one mapping of kernel status codes to public statuses (`tracktrav.status.Status`); the codes
 #: of states that cannot be assessed (off the map, unknown cells, not finite) are `Status.INVALID`
 STATUS_OF_CODE = {K.S_REST: Status.REST, K.S_NOT_CONVERGED: Status.NOT_CONVERGED, K.S_TIPPED: Status.TIPPED_OVER,
@@ -99,7 +102,7 @@ class QuasiStaticBatch(StableStates):
         return float(np.sum(self.timings["stabilize"])) / 1e3
 
     def _underside(self, i: int):
-        if not self.valid[i]:
+        if self.status[i] not in WITH_VALUES:
             return np.zeros((0, 3)), self.terrain
         x, y, yaw = self.states[i]
         return (underside_in_world(self.compiled, x, y, self.z[i], self.roll[i], self.pitch[i], yaw,
@@ -191,10 +194,10 @@ def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOp
         if keep_contacts:
             contacts.extend(buf[i, :counts[i, 0]].copy() for i in range(hi - lo))
     ms = (time.perf_counter() - t0) * 1e3
-    has = np.isin(code, POSED)
+    has = _IS_POSED[code]
     nan = np.where(has, 0.0, np.nan)
-    done = np.where(np.isin(code, RESULTS), 0.0, np.nan)  # a result (left_terrain too): the base stays at s_path
-    tested = np.isin(code, (K.S_REST, K.S_SLIDES))
+    done = np.where(_IS_RESULT[code], 0.0, np.nan)  # a result (left_terrain too): the base stays at s_path
+    tested = _IS_TESTED[code]
     pin_force = np.where(tested, out_f[:, K.PIN_FORCE], np.nan)
     pin_moment = np.where(tested, out_f[:, K.PIN_MOMENT], np.nan)
     friction = float(opts[K.OPT_FRICTION])
