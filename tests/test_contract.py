@@ -21,7 +21,6 @@ def talos():
     return RobotModel.load("talos")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("method", ["quasistatic", "physics"])
 def test_both_methods_answer_in_one_shape(talos, method):
     terrain = gen.plane(4.0, 0.05)
