@@ -6,6 +6,7 @@ The top-level API::
     robot = tracktrav.RobotModel.load("talos")
     a = tracktrav.assess(terrain, robot, x, y, yaw)          # one state -> Assessment
     b = tracktrav.assess_many(terrain, robot, states)         # (N, 3) -> BatchAssessment
+    s = tracktrav.stable_states(terrain, robot, states)       # (N, 3) -> StableStates (no costs)
     p = tracktrav.plan(terrain, robot, (x, y, yaw), (gx, gy))  # start, goal -> Path
 
 The names are imported on first use (PEP 562), so that ``import tracktrav`` and the command
@@ -26,23 +27,28 @@ _LAZY = {
     "AssessOptions": ".options",
     "assess": ".pipeline",
     "assess_many": ".pipeline",
+    "stable_states": ".pipeline",
     "Path": ".plan",
     "PlanWeights": ".plan",
     "Assessment": ".result",
     "BatchAssessment": ".result",
+    "StableStates": ".result",
+    "Status": ".status",
     "RobotModel": ".robot",
     "Terrain": ".terrain",
 }
 
-__all__ = ["Terrain", "RobotModel", "AssessOptions", "Assessment", "BatchAssessment", "assess", "assess_many", "plan",
-           "Path", "PlanWeights", "TracktravError", "InputError", "PhysicsError", "MissingExtraError"]
+__all__ = ["Terrain", "RobotModel", "AssessOptions", "Assessment", "BatchAssessment", "StableStates", "Status", "assess",
+           "assess_many", "stable_states", "plan", "Path", "PlanWeights", "TracktravError", "InputError", "PhysicsError",
+           "MissingExtraError"]
 
 if TYPE_CHECKING:  # what the names are, for type checkers and IDEs
     from . import plan  # callable: tracktrav.plan(terrain, robot, start, goal) -> Path
     from .options import AssessOptions
-    from .pipeline import assess, assess_many
+    from .pipeline import assess, assess_many, stable_states
     from .plan import Path, PlanWeights
-    from .result import Assessment, BatchAssessment
+    from .result import Assessment, BatchAssessment, StableStates
+    from .status import Status
     from .robot import RobotModel
     from .terrain import Terrain
 
