@@ -36,6 +36,7 @@ def test_both_methods_answer_in_one_shape(talos, method):
     # a single assessment is the batch of one, to the bit
     a = assess(terrain, talos, *STATES[0], method=method)
     assert (a.z, a.roll, a.pitch) == (b.z[0], b.roll[0], b.pitch[0])
+    assert a.valid and a.rest and a.to_dict()["status"] == "rest"
     with pytest.raises(InputError, match="off map"):
         stable_states(terrain, talos, STATES[1:], method=method, workers=1, strict=True)
 

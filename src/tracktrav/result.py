@@ -287,6 +287,16 @@ class Assessment(Pose):
     spread: float = float("nan")
     handed_over: bool = False
 
+    @property
+    def valid(self) -> bool:
+        """The state has values (any status but ``left_terrain``): the batch's ``valid`` for one row."""
+        return self.status in WITH_VALUES
+
+    @property
+    def rest(self) -> bool:
+        """The robot came to rest (`Status.REST`), the only traversable status."""
+        return self.status == Status.REST
+
     def to_dict(self) -> dict:
         """The public JSON contract of `tracktrav assess --json` (add keys, never rename).
 
