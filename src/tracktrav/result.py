@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .status import WITH_VALUES, Status
+
 
 def _deg(a) -> float:
     return float(np.degrees(a))
@@ -27,16 +29,18 @@ def json_ready(value):
 #: a roll or pitch past this (rad) is a robot that turned over, for both stabilisers.
 TIP_ANGLE = math.radians(75.0)
 
-#: what became of a prescribed state (`Assessment.status`); anything but "rest" is not traversable.
-STATUSES = {
-    "rest": "the robot came to rest",
-    "not_converged": "the stabiliser reached its step cap before the robot was at rest",
-    "tipped_over": "the robot turned past 75 deg of roll or pitch, or its centre of mass left the support polygon",
-    "left_terrain": "a part of the robot left the known terrain during the solve",
-    "slides": ("quasi-static: the contacts cannot hold the robot at the prescribed (x, y, yaw) with the robot's "
-               "friction; it would slide or turn (the reason gives the force and moment the pin would have had to "
-               "supply, and the friction)"),
+_DESCRIPTIONS = {
+    Status.REST: "the robot came to rest",
+    Status.NOT_CONVERGED: "the stabiliser reached its step cap before the robot was at rest",
+    Status.TIPPED_OVER: "the robot turned past 75 deg of roll or pitch, or its centre of mass left the support polygon",
+    Status.LEFT_TERRAIN: "a part of the robot left the known terrain during the solve",
+    Status.SLIDES: ("quasi-static: the contacts cannot hold the robot at the prescribed (x, y, yaw) with the robot's "
+                    "friction; it would slide or turn (the reason gives the force and moment the pin would have had "
+                    "to supply, and the friction)"),
 }
+#: what became of a prescribed state (`Assessment.status`), one entry per `Status` but `Status.INVALID`
+#: (a row that was never assessed); anything but "rest" is not traversable.
+STATUSES = {s: _DESCRIPTIONS[s] for s in Status if s is not Status.INVALID}
 
 
 @dataclass
@@ -84,11 +88,137 @@ class StableState(Pose):
     vicinity: object
     converged: bool
     steps: int
-    status: str = "rest"
+    status: Status = Status.REST
     reason: str = ""
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     timings: dict = field(default_factory=dict)
     stages: tuple = ()
+
+
+@dataclass
+class StableStates:
+    """Stable states of N prescribed states, one row each: what every stabiliser's
+    ``stable_states(terrain, robot, states, options)`` returns (a single state is a batch of one).
+
+    Attributes
+    ----------
+    method : the stabiliser (``"physics"`` or ``"quasistatic"``).
+    states : ndarray (N, 3), the prescribed (x, y, yaw), metres and radians.
+    x, y, z, roll, pitch, yaw : ndarray (N,), the final pose of the base frame, metres and radians.
+    dx, dy, dyaw : ndarray (N,), drift from the prescribed state (0 without dynamics).
+    bogie_angles : ndarray (N, n_bogies), radians. flipper_angles : ndarray (N, n), radians;
+    flipper_in_contact, flipper_at_limit : ndarray (N, n), bool. com : ndarray (N, 3), metres.
+    G, O, A : ndarray (N,), the costs where the stabiliser computes them with the state (the
+        quasi-static kernel fuses them), else NaN; ``fused_costs`` says which.
+    converged : ndarray (N,), bool. steps : ndarray (N,), int.
+    status : list of N `Status` (`Status.INVALID`: the state could not be assessed); reason : list
+        of N one-line reasons ("" for a rest).
+    contacts : list of N arrays (K_i, 3), world, metres, or None when not kept.
+    timings : dict stage -> ndarray (N,), milliseconds per row.
+    underside, vicinity : per row, G's underside samples (P, 3) and the `Terrain` G measures against
+        (None: `row` computes them); speed_history, stages : per row (physics), or None.
+    Values are NaN (angles, pose) where ``valid`` is False, except that a physics row that left the
+    terrain keeps the pose it ended in.
+    """
+
+    method: str
+    states: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    dyaw: np.ndarray
+    bogie_angles: np.ndarray
+    flipper_angles: np.ndarray
+    flipper_in_contact: np.ndarray
+    flipper_at_limit: np.ndarray
+    com: np.ndarray
+    G: np.ndarray
+    O: np.ndarray
+    A: np.ndarray
+    converged: np.ndarray
+    steps: np.ndarray
+    status: list
+    reason: list
+    contacts: list | None
+    timings: dict = field(default_factory=dict)
+    fused_costs: bool = False
+    underside: list | None = None
+    vicinity: list | None = None
+    speed_history: list | None = None
+    stages: list | None = None
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(N,) bool: the row holds a stable state with values (any status but ``left_terrain``
+        and ``invalid``), the one meaning of ``valid`` in every result."""
+        return np.fromiter((s in WITH_VALUES for s in self.status), bool, len(self.status))
+
+    @property
+    def rest(self) -> np.ndarray:
+        """(N,) bool: the robot came to rest (`Status.REST`): the only traversable status."""
+        return np.fromiter((s == Status.REST for s in self.status), bool, len(self.status))
+
+    def _underside(self, i: int):
+        """(underside (P, 3), vicinity) of row ``i`` for G; a stabiliser that does not keep them overrides this."""
+        return self.underside[i], self.vicinity[i]
+
+    def row(self, i: int) -> StableState:
+        """Row ``i`` as a `StableState` (for `tracktrav.pipeline.assessment_from_state`)."""
+        underside, vicinity = self._underside(i)
+        return StableState(
+            x=float(self.x[i]), y=float(self.y[i]), z=float(self.z[i]), roll=float(self.roll[i]),
+            pitch=float(self.pitch[i]), yaw=float(self.yaw[i]), dx=float(self.dx[i]), dy=float(self.dy[i]),
+            dyaw=float(self.dyaw[i]), bogie_angles=self.bogie_angles[i].copy(),
+            flipper_angles=self.flipper_angles[i].copy(), flipper_in_contact=self.flipper_in_contact[i].copy(),
+            flipper_at_limit=self.flipper_at_limit[i].copy(),
+            contacts=self.contacts[i] if self.contacts is not None else np.zeros((0, 3)), com=self.com[i].copy(),
+            underside=underside, vicinity=vicinity, converged=bool(self.converged[i]), steps=int(self.steps[i]),
+            status=self.status[i], reason=self.reason[i],
+            speed_history=self.speed_history[i] if self.speed_history is not None else np.zeros((0, 2)),
+            timings={k: float(v[i]) for k, v in self.timings.items()},
+            stages=self.stages[i] if self.stages is not None else ())
+
+    @classmethod
+    def from_rows(cls, method: str, states: np.ndarray, rows: Sequence, n_bogies: int, n_flippers: int,
+                  timings: Sequence[str] = ()) -> "StableStates":
+        """A batch from N per-state results: a `StableState`, or a str (why that state could not be
+        assessed: an invalid row of NaN)."""
+        n = len(states)
+        nan = lambda *shape: np.full(shape, np.nan)  # noqa: E731
+        out = cls(method=method, states=np.asarray(states, float), **{k: nan(n) for k in _POSE_FIELDS},
+                  bogie_angles=nan(n, n_bogies), flipper_angles=nan(n, n_flippers),
+                  flipper_in_contact=np.zeros((n, n_flippers), bool), flipper_at_limit=np.zeros((n, n_flippers), bool),
+                  com=nan(n, 3), G=nan(n), O=nan(n), A=nan(n), converged=np.zeros(n, bool),
+                  steps=np.zeros(n, np.int64), status=[Status.INVALID] * n, reason=["not computed"] * n,
+                  contacts=[np.zeros((0, 3)) for _ in range(n)], timings={k: nan(n) for k in timings},
+                  underside=[np.zeros((0, 3))] * n, vicinity=[None] * n, speed_history=[np.zeros((0, 2))] * n,
+                  stages=[()] * n)
+        for i, s in enumerate(rows):
+            if isinstance(s, str):
+                out.reason[i] = s
+                continue
+            for k in _POSE_FIELDS:
+                getattr(out, k)[i] = getattr(s, k)
+            for k in ("bogie_angles", "flipper_angles", "flipper_in_contact", "flipper_at_limit", "com"):
+                getattr(out, k)[i] = getattr(s, k)
+            out.converged[i], out.steps[i] = s.converged, s.steps
+            out.status[i], out.reason[i] = s.status, s.reason
+            out.contacts[i], out.underside[i], out.vicinity[i] = s.contacts, s.underside, s.vicinity
+            out.speed_history[i], out.stages[i] = s.speed_history, s.stages
+            for stage, ms in s.timings.items():
+                out.timings.setdefault(stage, nan(n))[i] = ms
+        return out
+
+
+_POSE_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw")
 
 
 def _list3(points) -> list[list[float]]:
@@ -152,10 +282,20 @@ class Assessment(Pose):
     timings: dict[str, float] = field(default_factory=dict)
     speed_history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     stages: tuple = ()
-    status: str = "rest"
+    status: Status = Status.REST
     reason: str = ""
     spread: float = float("nan")
     handed_over: bool = False
+
+    @property
+    def valid(self) -> bool:
+        """The state has values (any status but ``left_terrain``): the batch's ``valid`` for one row."""
+        return self.status in WITH_VALUES
+
+    @property
+    def rest(self) -> bool:
+        """The robot came to rest (`Status.REST`), the only traversable status."""
+        return self.status == Status.REST
 
     def to_dict(self) -> dict:
         """The public JSON contract of `tracktrav assess --json` (add keys, never rename).
@@ -204,13 +344,18 @@ class BatchAssessment:
     flipper_in_contact, flipper_at_limit : ndarray (N, n), bool.
     bogie_angles : ndarray (N, n_bogies), radians. com : ndarray (N, 3).
     converged : ndarray (N,), bool. steps : ndarray (N,), int.
-    valid : ndarray (N,), bool: the row holds a stable state (any status); reason : list of N
-        strings ("" for a rest). status : list of N strings, one of `STATUSES` or "invalid".
+    valid : ndarray (N,), bool: the row holds a stable state with values (any status but
+        ``left_terrain`` and ``invalid``); ``rest`` (a property) says which rows came to rest.
+    reason : list of N strings ("" for a rest). status : list of N `Status`.
     contacts : list of N arrays (K_i, 3).
     drift_modelled : bool.
     timings : dict stage -> ndarray (N,), milliseconds (physics), or totals for the batch.
     handed_over : ndarray (N,), bool: rows the quasi-static method handed to the physics
         (`AssessOptions.slides = "physics"`).
+    spread : ndarray (N,), rad: `Assessment.spread` per row (NaN unless ``AssessOptions.perturb``).
+    support_polygon, tipover_angles : lists of N arrays (M_i, 3) and (M_i,) as in `Assessment`;
+        None for a row whose polygon was not computed (quasi-static rows: the kernel keeps only A;
+        `tracktrav.pipeline.add_support_polygons` computes them, about 40 us per row).
     """
 
     method: str
@@ -242,9 +387,17 @@ class BatchAssessment:
     timings: dict[str, np.ndarray] = field(default_factory=dict)
     status: list[str] = field(default_factory=list)
     handed_over: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    spread: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    support_polygon: list = field(default_factory=list)
+    tipover_angles: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.states)
+
+    @property
+    def rest(self) -> np.ndarray:
+        """(N,) bool: the robot came to rest (`Status.REST`), the only traversable status."""
+        return np.fromiter((s == Status.REST for s in self.status), bool, len(self.status))
 
     @classmethod
     def empty(cls, method: str, states: np.ndarray, flipper_names: Sequence[str], n_bogies: int,
@@ -259,7 +412,8 @@ class BatchAssessment:
                    bogie_angles=nan(n, n_bogies), com=nan(n, 3), converged=np.zeros(n, bool),
                    steps=np.zeros(n, np.int64), valid=np.zeros(n, bool), reason=["not computed"] * n,
                    contacts=[np.zeros((0, 3)) for _ in range(n)], drift_modelled=drift_modelled,
-                   status=["invalid"] * n, handed_over=np.zeros(n, bool))
+                   status=[Status.INVALID] * n, handed_over=np.zeros(n, bool), spread=nan(n),
+                   support_polygon=[np.zeros((0, 3)) for _ in range(n)], tipover_angles=[np.zeros(0) for _ in range(n)])
 
     def set_row(self, i: int, a: Assessment) -> None:
         """Store one `Assessment` as row ``i``."""
@@ -272,10 +426,12 @@ class BatchAssessment:
         self.com[i] = a.com
         self.converged[i] = a.converged
         self.steps[i] = a.steps
-        self.valid[i] = a.status != "left_terrain"  # a robot off the terrain has no costs to trust
+        self.valid[i] = a.status != Status.LEFT_TERRAIN  # a robot off the terrain has no costs to trust
         self.reason[i] = a.reason
         self.status[i] = a.status
         self.handed_over[i] = a.handed_over
         self.contacts[i] = a.contacts
+        self.spread[i] = a.spread
+        self.support_polygon[i], self.tipover_angles[i] = a.support_polygon, a.tipover_angles
         for stage, ms in a.timings.items():
             self.timings.setdefault(stage, np.full(len(self), np.nan))[i] = ms

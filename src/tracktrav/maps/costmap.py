@@ -14,14 +14,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from .._typing import ArrayLike, PathLike, Triple
 from .._checks import check_memory, check_method
 from ..errors import InputError
 from ..options import AssessOptions, check_options
+from ..pipeline import assess_many, schedule  # (it imports a stabiliser only when one is called)
 from ..progress import ProgressBar
 from ..robot.model import RobotModel, check_robot
+from ..status import Status
 from ..terrain.dem import Terrain, check_terrain
-from ..pipeline import assess_many  # (it imports a stabiliser only when one is called)
 from .checkpoint import Checkpoint, run_fingerprint
 from .grid import check_count, check_known_ground, map_grid, yaw_headings
 from .scoring import CostScales, check_cost_scales, combined_cost
@@ -30,10 +32,6 @@ POSE_LAYERS = ("z", "roll", "pitch")
 COST_LAYERS = ("G", "O", "A")
 REASON_VALID = ""
 REASON_NO_FIT = "the robot does not fit here: too near the terrain edge"
-#: states per `assess_many` call (at least one map row): quasistatic, for a live progress bar; physics,
-#: per worker process, so the idle tail at the end of each call stays small while a Ctrl-C loses
-#: at most one chunk (about 1000 states per core).
-STATES_PER_CHUNK = {"quasistatic": 16384, "physics": 1000}
 
 
 def flipper_layer(name: str) -> str:
@@ -111,8 +109,10 @@ class CostMap(YawLayers):
     method : the stabiliser. robot : the robot's name. flipper_names : tuple of n names.
     layers : {name: ndarray (n_yaw, rows, cols), float64}: ``z`` (m), ``roll``, ``pitch`` (rad),
         ``G`` (m), ``O``, ``A``, and ``flipper_<name>`` (rad) for each flipper; NaN where invalid.
-    valid : ndarray (n_yaw, rows, cols), bool.
-    reason_code : ndarray (n_yaw, rows, cols), int16, index into ``reasons`` (0 = valid).
+    rest : ndarray (n_yaw, rows, cols), bool: the state's values count, the robot came to rest there
+        (a learnt map: the model could predict the state). Files and ROS layers keep the key
+        ``valid`` for it; the attribute ``valid`` is a deprecated alias.
+    reason_code : ndarray (n_yaw, rows, cols), int16, index into ``reasons`` (0 = at rest).
     reasons : tuple of str: why states are invalid (``reasons[0] == ""``).
     fits : ndarray (rows, cols), bool: the robot fits on the cell (elsewhere nothing was assessed).
     cost_scales : scales of the combined cost C (`maps.scoring`).
@@ -127,7 +127,7 @@ class CostMap(YawLayers):
     robot: str
     flipper_names: tuple[str, ...]
     layers: dict[str, np.ndarray]
-    valid: np.ndarray
+    rest: np.ndarray
     reason_code: np.ndarray
     reasons: tuple[str, ...]
     fits: np.ndarray
@@ -141,14 +141,14 @@ class CostMap(YawLayers):
         object.__setattr__(self, "reasons", tuple(self.reasons))
         object.__setattr__(self, "cost_scales", check_cost_scales(self.cost_scales))
         shape = (len(self.yaws),) + tuple(np.shape(self.fits))
-        for name, values in list(self.layers.items()) + [("valid", self.valid), ("reason_code", self.reason_code)]:
+        for name, values in list(self.layers.items()) + [("rest", self.rest), ("reason_code", self.reason_code)]:
             if np.shape(values) != shape:
                 raise InputError(f"cost map layer {name} must have shape {shape} (n_yaw, rows, cols), "
                                  f"got {np.shape(values)}")
         missing = [n for n in self.layer_names if n not in self.layers]
         if missing:
             raise InputError(f"cost map is missing layer(s) {', '.join(missing)}")
-        object.__setattr__(self, "summary", aggregate(self.layers, self.valid, self.yaws, self.cost_scales))
+        object.__setattr__(self, "summary", aggregate(self.layers, self.rest, self.yaws, self.cost_scales))
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -174,14 +174,15 @@ class CostMap(YawLayers):
                 np.where(inside, c, -1).astype(np.int64))
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """A per-yaw layer (``"G"``, ``"flipper_front_left"``, ``"valid"``, ...) or a summary (``"worst_A"``)."""
+        """A per-yaw layer (``"G"``, ``"flipper_front_left"``, ``"rest"`` or its file name ``"valid"``, ...)
+        or a summary (``"worst_A"``)."""
         if name in self.layers:
             return self.layers[name]
-        if name == "valid":
-            return self.valid
+        if name in ("rest", "valid"):
+            return self.rest
         if name in self.summary:
             return self.summary[name]
-        known = list(self.layers) + ["valid"] + list(self.summary)
+        known = list(self.layers) + ["rest", "valid"] + list(self.summary)
         raise InputError(f"cost map has no layer {name!r}; known: {', '.join(known)}")
 
     # ------------------------------------------------------------------ files
@@ -201,12 +202,17 @@ class CostMap(YawLayers):
         return load_costmap(path, rows, cols)
 
 
+renamed_field(CostMap, "valid", "rest", "valid means 'has values' in every other result")
+
+
 def _chunks(rows_fit: tuple[int, int], states_per_row: int, method: str, chunk_rows,
             workers) -> list[tuple[int, int]]:
     r0, r1 = rows_fit
     if chunk_rows is None:
-        target = STATES_PER_CHUNK[method]
-        if method == "physics":
+        # states per `assess_many` call (at least one map row): the stabiliser's own schedule
+        plan = schedule(method)
+        target = plan.states_per_call
+        if plan.processes:
             target *= (os.cpu_count() or 1) if workers is None else max(1, int(workers))
         chunk_rows = max(1, target // max(states_per_row, 1))
     else:
@@ -305,7 +311,7 @@ def cost_map(terrain: Terrain, robot: RobotModel, yaws: int = 16, stride: int = 
             bar.update(len(states))
     return CostMap(yaws=yaw_list, resolution=grid.resolution, origin=grid.origin, stride=grid.stride,
                    method=method, robot=robot.name, flipper_names=tuple(f.name for f in robot.flippers),
-                   layers=layers, valid=valid, reason_code=reason_code, reasons=tuple(reasons), fits=grid.fits,
+                   layers=layers, rest=valid, reason_code=reason_code, reasons=tuple(reasons), fits=grid.fits,
                    cost_scales=scales)
 
 
@@ -341,7 +347,7 @@ def _store(batch, row_span, col_span, n_yaw, robot, layers, valid, reason_code, 
     has = np.asarray(batch.valid, bool)  # a stable state with values (any status)
     # traversable: at rest; a robot that tipped or did not come to rest keeps its values (its A shows
     # why) but is not valid, and its reason names the status
-    ok = has & np.array([s == "rest" for s in batch.status], dtype=bool)
+    ok = has & np.array([s == Status.REST for s in batch.status], dtype=bool)
 
     def put(target, values):
         values = np.where(has, np.asarray(values, dtype=float), np.nan)

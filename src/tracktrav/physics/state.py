@@ -12,6 +12,7 @@ from ..options import AssessOptions, friction_for
 from ..result import TIP_ANGLE, Pose, StableState
 from ..robot.geometry import underside_samples
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from ..transforms import matrix_from_quat, rpy_from_matrix, wrap_angle
 from .articulate import articulate
@@ -102,59 +103,37 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         timings={"stabilize": (t1 - t0) * 1e3, "articulate": (t2 - t1) * 1e3}, stages=stages)
 
 
-_QS_WORKSPACES: dict = {}
-
-
 def _quasistatic_start(terrain, robot, x, y, yaw, options, patch):
     """(z patch-local, roll, pitch, bogie angles) of the quasi-static rest at (x, y, yaw); None
     where that solve ends in no pose (a pose its contacts cannot hold, ``slides``, is a start).
     No drop is added: that rest already touches the terrain, and a drop would only add a fall to
     the settle (5 mm: 16 instead of 10 median steps on 60 rough-ground states, and the rests as
     close to the paper's overlay's either way, 0.5 deg at the 95th percentile).
-
-    One state through the quasi-static kernel itself (`solve_state`, about 0.25 ms), not its
-    parallel batch, whose thread start costs more than the solve for one state.
     """
-    from ..quasistatic import _kernel as K
-    from ..quasistatic.solver import _kernel_options, _vertex_capacity
-    from ..robot.compiled import compile_robot
-    from ..terrain.surface import grid_of
+    from ..quasistatic import rest_pose
 
-    compiled = compile_robot(robot, float(options.clearance_spacing))
-    key = (id(compiled), float(terrain.resolution))
-    hit = _QS_WORKSPACES.get(key)
-    if hit is None or hit[0] is not compiled:
-        if len(_QS_WORKSPACES) > 8:
-            _QS_WORKSPACES.clear()
-        nb, nf = compiled.n_bogies, compiled.n_flippers
-        hit = _QS_WORKSPACES[key] = (
-            compiled, K.new_workspace(compiled.arrays, _vertex_capacity(compiled, terrain.resolution)),
-            (np.empty(K.N_FLOAT), np.empty(nb), np.empty(nf), np.empty(nf, np.int8), np.empty((0, 3))))
-    _, ws, (out_f, bogies, flippers, flags, contacts) = hit
-    status, _, _, _ = K.solve_state(compiled.arrays, grid_of(terrain), float(x), float(y), float(yaw),
-                                    _kernel_options(robot, options), ws, out_f, bogies, flippers, flags, contacts)
-    if status not in (K.S_REST, K.S_SLIDES):  # a pose that slides starts the physics too (it slides there)
+    status, z, roll, pitch, bogies = rest_pose(terrain, robot, x, y, yaw, options)
+    if status not in (Status.REST, Status.SLIDES):  # a pose that slides starts the physics too (it slides there)
         return None
-    z = float(out_f[K.Z]) - patch.frame.offset[2]
-    return z, float(out_f[K.ROLL]), float(out_f[K.PITCH]), bogies.astype(float)
+    return z - patch.frame.offset[2], roll, pitch, bogies
 
 
 #: a base this far (m) below the lowest known ground has fallen off the simulated patch.
 FALL_DEPTH = 0.3
 
 
-def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_patch: str) -> tuple[str, str]:
-    """(status, reason) of a physics settle (see `tracktrav.result.STATUSES`)."""
+def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_patch: str) -> tuple[Status, str]:
+    """(status, reason) of a physics settle (`tracktrav.status.Status`)."""
     if off_patch:
-        return "left_terrain", f"left the terrain: {off_patch}"
+        return Status.LEFT_TERRAIN, f"left the terrain: {off_patch}"
     if max(abs(roll), abs(pitch)) > TIP_ANGLE:
-        return "tipped_over", (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
+        return Status.TIPPED_OVER, (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
                                f"(limit {np.degrees(TIP_ANGLE):.0f} deg)")
     if z < float(np.nanmin(terrain.heights)) - FALL_DEPTH:
-        return "left_terrain", f"left the terrain: the base fell to z = {z:.2f} m, below the known ground"
+        return Status.LEFT_TERRAIN, f"left the terrain: the base fell to z = {z:.2f} m, below the known ground"
     if not settled.converged:
-        return "not_converged", f"not converged: still moving after {settled.steps} steps (the cap)"
-    return "rest", ""
+        return Status.NOT_CONVERGED, f"not converged: still moving after {settled.steps} steps (the cap)"
+    return Status.REST, ""
 
 
 def _stages(scene, patch, settled, art, timestep: float) -> tuple[Snapshot, ...]:

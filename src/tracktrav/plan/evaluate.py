@@ -4,8 +4,8 @@ A state (x, y, yaw) is keyed by its position on a micrometre grid and its yaw on
 1/1000 of the lattice's heading spacing (lattice headings fall exactly on it), so the end of one
 move, the start of the next and a sample shared by two moves are one entry. `StateEvaluator.rows`
 takes a batch of states, looks each up and hands the missing ones (duplicates once) to the
-stabiliser in one call: `tracktrav.quasistatic.stable_states` (costs fused in the kernel), or
-`tracktrav.assess_many` with ``method="physics"``.
+stabiliser in one call of `tracktrav.assess_many` (either method: `tracktrav.pipeline.stable_states`
+picks the stabiliser; the quasi-static one fuses the costs in its kernel).
 
 A state is **traversable** when its status is ``rest`` (by name: every other status, the ones the
 stabilisers add included, is refused), its base does not lie where a rise taller than the robot's
@@ -23,6 +23,7 @@ import numpy as np
 
 from ..options import AssessOptions
 from ..robot.model import RobotModel
+from ..status import Status
 from ..terrain.dem import Terrain
 from .weights import PlanWeights
 
@@ -89,7 +90,9 @@ class StateEvaluator:
     ----------
     evaluated : states handed to the stabiliser. hits : lookups answered by the cache.
     batches : stabiliser calls. seconds : wall time inside the stabiliser.
-    ok, rate, G, O, A : per stored row (see `rows`). status, reason : lists of str per row.
+    traversable, rate, G, O, A : per stored row (see `rows`); pose (x, y, z, roll, pitch, yaw),
+    flipper_angles, bogie_angles, flipper_in_contact : the names of `tracktrav.result.BatchAssessment`.
+    status, reason : lists per row.
     """
 
     def __init__(self, terrain: Terrain, robot: RobotModel, method: str, options: AssessOptions,
@@ -109,9 +112,9 @@ class StateEvaluator:
         nf, nb = robot.n_flippers, len(robot.bogie_tracks)
         self._cap = 0
         self._n = 0
-        self._fields = {"ok": (bool, ()), "rate": (float, ()), "G": (float, ()), "O": (float, ()), "A": (float, ()),
-                        "pose": (float, (6,)), "flippers": (float, (nf,)), "bogies": (float, (nb,)),
-                        "in_contact": (bool, (nf,)), "states": (float, (3,))}
+        self._fields = {"traversable": (bool, ()), "rate": (float, ()), "G": (float, ()), "O": (float, ()), "A": (float, ()),
+                        "pose": (float, (6,)), "flipper_angles": (float, (nf,)),
+                        "bogie_angles": (float, (nb,)), "flipper_in_contact": (bool, (nf,)), "states": (float, (3,))}
         for name, (dtype, shape) in self._fields.items():
             setattr(self, name, np.zeros((0,) + shape, dtype))
         self.status: list[str] = []
@@ -169,21 +172,12 @@ class StateEvaluator:
 
     def _store(self, states: np.ndarray) -> None:
         t0 = time.perf_counter()
-        if self.method == "quasistatic":
-            from ..quasistatic import stable_states
+        from ..pipeline import assess_many  # the one dispatcher over both stabilisers
 
-            b = stable_states(self.terrain, self.robot, states, self.options, keep_contacts=True)
-            pose = np.column_stack([states[:, 0], states[:, 1], b.z, b.roll, b.pitch, states[:, 2]])
-            flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_flag == 1
-            G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
-        else:
-            from ..pipeline import assess_many
-
-            b = assess_many(self.terrain, self.robot, states, method="physics", options=self.options,
-                            workers=self.workers)
-            pose = np.column_stack([b.x, b.y, b.z, b.roll, b.pitch, b.yaw])
-            flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_in_contact
-            G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
+        b = assess_many(self.terrain, self.robot, states, method=self.method, options=self.options, workers=self.workers)
+        pose = np.column_stack([b.x, b.y, b.z, b.roll, b.pitch, b.yaw])
+        flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_in_contact
+        G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
         self.seconds += time.perf_counter() - t0
         self.batches += 1
         self.evaluated += len(states)
@@ -192,13 +186,13 @@ class StateEvaluator:
         chassis = np.zeros(len(states), bool)
         if finite.any():
             chassis[finite] = chassis_contacts(self.robot, [contacts[i] for i in np.flatnonzero(finite)], pose[finite])
-        rest = np.array([s == "rest" for s in status], bool)
+        rest = np.array([s == Status.REST for s in status], bool)
         with np.errstate(invalid="ignore"):
             touches = chassis | (G <= 0)
             tips = A >= 1.0
             near = ~tips & (A >= self.a_limit)
         for i in np.flatnonzero(rest & tips):
-            status[i], reason[i] = "tipped_over", "tipped over: A >= 1"
+            status[i], reason[i] = Status.TIPPED_OVER, "tipped over: A >= 1"
         for i in np.flatnonzero(rest & near):
             reason[i] = f"A >= {self.a_limit:g}: too near tipping over (the plan's A limit)"
         for i in np.flatnonzero(rest & ~tips & touches):
@@ -211,10 +205,10 @@ class StateEvaluator:
         lo, n = self._n, len(states)
         self._grow(lo + n)
         sl = slice(lo, lo + n)
-        self.ok[sl], self.G[sl], self.O[sl], self.A[sl] = ok, G, O, A
+        self.traversable[sl], self.G[sl], self.O[sl], self.A[sl] = ok, G, O, A
         self.rate[sl] = np.where(ok, self.weights.rates(np.nan_to_num(G), np.nan_to_num(O), np.nan_to_num(A)), np.inf)
-        self.pose[sl], self.flippers[sl], self.bogies[sl] = pose, flippers, bogies
-        self.in_contact[sl], self.states[sl] = in_contact, states
+        self.pose[sl], self.flipper_angles[sl], self.bogie_angles[sl] = pose, flippers, bogies
+        self.flipper_in_contact[sl], self.states[sl] = in_contact, states
         self.status.extend(status)
         self.reason.extend(reason)
         self._n = lo + n
