@@ -13,14 +13,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .._checks import check_options, check_robot, check_states, check_terrain, usable_states
+from .._checks import check_states, usable_states
 from .._procs import die_with_parent
 from ..errors import InputError, TracktravError
-from ..options import AssessOptions
+from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
 from ..result import StableStates
-from ..robot.model import RobotModel
-from ..terrain.dem import Terrain
+from ..robot.model import RobotModel, check_robot
+from ..terrain.dem import Terrain, check_terrain
 from .state import stable_state
 
 METHOD = "physics"
