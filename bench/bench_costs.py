@@ -22,6 +22,7 @@ from tracktrav.costs.stability import angle_stability_kernel
 from tracktrav.robot.geometry import underside_samples
 from tracktrav.robot.loading import load_robot
 from tracktrav.terrain import generators
+from tracktrav.terrain.surface import grid_of
 from tracktrav.transforms import matrix_from_rpy
 
 
@@ -73,10 +74,10 @@ def main():
     print(f"G: {len(samples)} underside points, DEM {terrain.shape[0]} x {terrain.shape[1]} at 0.05 m, "
           f"roughness 0.05 m")
 
-    h, ox, oy = terrain.heights, float(terrain.origin[0]), float(terrain.origin[1])
+    grid = grid_of(terrain)
     rows = [
-        ("G surface kernel, whole 10 m map", lambda s: directed_hausdorff_surface(s["world"], h, ox, oy, 0.05)),
-        ("G cells kernel, whole 10 m map", lambda s: directed_hausdorff_grid(s["world"], h, ox, oy, 0.05)),
+        ("G surface kernel, whole 10 m map", lambda s: directed_hausdorff_surface(s["world"], grid)),
+        ("G cells kernel, whole 10 m map", lambda s: directed_hausdorff_grid(s["world"], grid)),
         ("G ground_clearance() (surface), 0.9 m crop", lambda s: ground_clearance(s["world"], s["vicinity"])),
         ("G ground_clearance(m_vic='cells'), 0.9 m crop",
          lambda s: ground_clearance(s["world"], s["vicinity"], m_vic="cells")),

@@ -64,8 +64,7 @@ def _stages(robot, grid, states, ws, upto, counts, mu):
                 S.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
                 for r in range(3):
                     ws.under[j, r] = ws.T[r] + ws.R[r, 0] * ws.pb[0] + ws.R[r, 1] * ws.pb[1] + ws.R[r, 2] * ws.pb[2]
-            acc += K.directed_hausdorff_surface(ws.under, grid.heights, grid.origin_x, grid.origin_y, grid.resolution,
-                                                math.inf)
+            acc += K.directed_hausdorff_surface(ws.under, grid, math.inf)
         if upto >= WITH_CONTACTS:
             com, nc = K._contacts_and_com(robot, grid, nv, ws, out_flip, hits)
             a_cost, _ = K.angle_stability_kernel(ws.cand, nc, com, ws.angles, ws.hull_index)
@@ -105,8 +104,7 @@ def _eq_only(robot, grid, states, ws, counts, mu):
             S.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
             for r in range(3):
                 ws.under[j, r] = ws.T[r] + ws.R[r, 0] * ws.pb[0] + ws.R[r, 1] * ws.pb[1] + ws.R[r, 2] * ws.pb[2]
-        acc += K.directed_hausdorff_surface(ws.under, grid.heights, grid.origin_x, grid.origin_y, grid.resolution,
-                                            math.inf)
+        acc += K.directed_hausdorff_surface(ws.under, grid, math.inf)
         com, nc = K._contacts_and_com(robot, grid, nv, ws, out_flip, hits)
         a_cost, _ = K.angle_stability_kernel(ws.cand, nc, com, ws.angles, ws.hull_index)
         acc += a_cost

@@ -12,6 +12,7 @@ from tracktrav.costs import directed_hausdorff_grid, directed_hausdorff_surface,
 from tracktrav.errors import InputError
 from tracktrav.terrain import Terrain
 from tracktrav.terrain import generators
+from tracktrav.terrain.surface import grid_from_heights, grid_of
 
 
 def _cell_points(terrain: Terrain) -> np.ndarray:
@@ -136,8 +137,8 @@ def test_point_with_no_known_cell_within_max_radius_gives_nan():
 
 def test_kernel_returns_nan_for_all_unknown_heights_and_no_points():
     heights = np.full((4, 4), np.nan)
-    assert np.isnan(directed_hausdorff_grid(np.zeros((3, 3)), heights, 0.0, 0.0, 0.1))
-    assert np.isnan(directed_hausdorff_grid(np.zeros((0, 3)), np.zeros((4, 4)), 0.0, 0.0, 0.1))
+    assert np.isnan(directed_hausdorff_grid(np.zeros((3, 3)), grid_from_heights(heights, (0.0, 0.0), 0.1)))
+    assert np.isnan(directed_hausdorff_grid(np.zeros((0, 3)), grid_from_heights(np.zeros((4, 4)), (0.0, 0.0), 0.1)))
 
 
 # ----------------------------------------------------------------------------------- surface: oracles
@@ -261,25 +262,25 @@ def test_surface_point_with_no_known_square_within_max_radius_gives_nan():
 
 
 def test_surface_kernel_returns_nan_for_unknown_heights_and_no_points():
-    assert np.isnan(directed_hausdorff_surface(np.zeros((3, 3)), np.full((4, 4), np.nan), 0.0, 0.0, 0.1))
-    assert np.isnan(directed_hausdorff_surface(np.zeros((0, 3)), np.zeros((4, 4)), 0.0, 0.0, 0.1))
+    assert np.isnan(directed_hausdorff_surface(np.zeros((3, 3)), grid_from_heights(np.full((4, 4), np.nan), (0.0, 0.0), 0.1)))
+    assert np.isnan(directed_hausdorff_surface(np.zeros((0, 3)), grid_from_heights(np.zeros((4, 4)), (0.0, 0.0), 0.1)))
 
 
 @numba.njit(cache=False)
-def _surface_from_njit(points, heights, ox, oy, res):
-    return directed_hausdorff_surface(points, heights, ox, oy, res)
+def _surface_from_njit(points, grid):
+    return directed_hausdorff_surface(points, grid)
 
 
 def test_surface_kernel_is_callable_from_njit_code():
     terrain = generators.rough(2.0, 0.05, roughness=0.02, rng=np.random.default_rng(2))
     pts = np.column_stack([np.linspace(-0.3, 0.3, 40), np.zeros(40), np.full(40, 0.1)])
-    got = _surface_from_njit(pts, terrain.heights, terrain.origin[0], terrain.origin[1], terrain.resolution)
+    got = _surface_from_njit(pts, grid_of(terrain))
     assert got == ground_clearance(pts, terrain)
 
 
 # ----------------------------------------------------------------------------------- numba
 @numba.njit(cache=False)
-def _batch_from_njit(points, heights, ox, oy, res, shifts):
+def _batch_from_njit(points, grid, shifts):
     out = np.empty(len(shifts))
     moved = np.empty_like(points)
     for k in range(len(shifts)):
@@ -287,7 +288,7 @@ def _batch_from_njit(points, heights, ox, oy, res, shifts):
             moved[p, 0] = points[p, 0] + shifts[k]
             moved[p, 1] = points[p, 1]
             moved[p, 2] = points[p, 2]
-        out[k] = directed_hausdorff_grid(moved, heights, ox, oy, res)
+        out[k] = directed_hausdorff_grid(moved, grid)
     return out
 
 
@@ -296,7 +297,7 @@ def test_kernel_is_callable_from_njit_code():
     terrain = generators.rough(2.0, 0.05, roughness=0.02, rng=rng)
     pts = np.column_stack([rng.uniform(-0.3, 0.3, (50, 2)), np.full(50, 0.1)])
     shifts = np.array([0.0, 0.1, -0.2])
-    got = _batch_from_njit(pts, terrain.heights, terrain.origin[0], terrain.origin[1], terrain.resolution, shifts)
+    got = _batch_from_njit(pts, grid_of(terrain), shifts)
     for k, s in enumerate(shifts):
         assert got[k] == _cells(pts + [s, 0.0, 0.0], terrain)
 

@@ -121,6 +121,41 @@ def test_a_window_with_no_known_cell_answers_unknown_terrain(talos):
     assert not batch.valid[0] and batch.reason[0].startswith("unknown terrain")
 
 
+@pytest.mark.slow  # two quasi-static maps of 1,458 states
+def test_tiles_equal_the_map_in_one_piece_bit_for_bit(talos, dem):
+    """Each tile's window keeps the DEM's frame (origin and offset), so every lookup computes the
+    whole DEM's floats: far from the world's origin (where a window's own origin would round
+    differently), in tiles whose windows start away from the DEM's first cell, next to tile borders."""
+    pytest.importorskip("zarr")
+    far = Terrain(dem.heights, dem.resolution, (481234.567, 5712345.891))  # UTM-sized coordinates
+    whole = cost_map(far, talos, yaws=2)
+    tiled = cost_map(far, talos, yaws=2, tile=TILE)
+    plan = plan_tiles(map_grid(far, talos, 1, AssessOptions()), far.shape, far.resolution, talos.reach,
+                      AssessOptions(), TILE)
+    assert any(t.n_fit and t.window[0] > 0 and t.window[2] > 0 for t in plan.tiles)
+    assert tiled.fits[2 * TILE - 1:2 * TILE + 1, TILE:2 * TILE + 1].all()  # both sides of a border
+    assert tiled.valid.sum() > 1000
+    same_maps(whole, tiled)
+
+
+def test_a_window_in_the_dem_frame_reads_the_whole_dem(dem):
+    far = Terrain(dem.heights, dem.resolution, (481234.567, 5712345.891))
+    geometry = DemGeometry(far.shape, far.resolution, (float(far.origin[0]), float(far.origin[1])))
+    w = window_terrain(far.heights[16:48, 8:40], geometry, (16, 48, 8, 40))
+    assert w.frame == (geometry.origin, (16, 8)) and np.array_equal(w.origin, far.origin + 0.05 * np.array([8, 16]))
+    rng = np.random.default_rng(0)
+    x = w.origin[0] + rng.uniform(0, 31 * 0.05, 500)
+    y = w.origin[1] + rng.uniform(0, 31 * 0.05, 500)
+    np.testing.assert_array_equal(w.height_at(x, y), far.height_at(x, y))
+    np.testing.assert_array_equal(np.array(w.gradient_at(x, y)), np.array(far.gradient_at(x, y)))
+    np.testing.assert_array_equal(w.xy_grid()[0], far.xy_grid()[0][16:48, 8:40])
+    cx, cy = w.origin + 0.77
+    c_w, c_f = w.crop(cx, cy, 0.3), far.crop(cx, cy, 0.3)
+    assert np.array_equal(c_w.origin, c_f.origin) and np.array_equal(c_w.heights, c_f.heights)
+    with pytest.raises(InputError, match="is not cell"):
+        Terrain(w.heights, w.resolution, w.origin + 1e-9, grid_origin=geometry.origin, grid_offset=(16, 8))
+
+
 # ---------------------------------------------------------------- the engines on a real local Ray
 @pytest.mark.slow
 def test_ray_equals_local_on_a_multi_tile_map_with_edge_tiles(talos, dem, ray_instance, tmp_path):
@@ -134,12 +169,9 @@ def test_ray_equals_local_on_a_multi_tile_map_with_edge_tiles(talos, dem, ray_in
     same_maps(local, CostMap.load(tmp_path / "m.zarr"))
     # tiles 1 and 2 of each axis hold states, and states next to their border read the other's cells
     assert local.fits[2 * TILE - 1:2 * TILE + 1, TILE:2 * TILE + 1].all()
-    # the tiles whose window starts at the DEM's origin see the same coordinates as the whole DEM:
-    # bit for bit the single-process map (the halo holds every cell and slope block a state reads)
-    first = np.s_[:, :2 * TILE, :2 * TILE]
-    for name in untiled.layers:
-        np.testing.assert_array_equal(untiled.layers[name][first], local.layers[name][first], err_msg=name)
-    np.testing.assert_array_equal(untiled.valid, local.valid)
+    # every window keeps the DEM's frame: bit for bit the single-process map (the halo holds every
+    # cell and slope block a state reads)
+    same_maps(untiled, local)
     # from a GeoTIFF, each task reading its window through rasterio: the map of the loaded DEM (whose
     # origin comes back from the file's geotransform within an ulp of the original)
     pytest.importorskip("rasterio")
@@ -317,6 +349,8 @@ def test_physics_on_ray_equals_physics_by_local_tiles(talos, ray_instance, tmp_p
     t = generators.rough(2.6, 0.05, roughness=0.03, rng=np.random.default_rng(5))  # 53 x 53 cells
     kw = dict(yaws=1, stride=3, method="physics", tile=7)  # 18 x 18 map, 3 x 3 tiles; 6 x 6 states in 4 of them
     local = cost_map(t, talos, workers=1, **kw)
+    kw_whole = {k: v for k, v in kw.items() if k != "tile"}
+    same_maps(cost_map(t, talos, workers=1, **kw_whole), local)  # the map in one piece, bit for bit
     run = site_map(t, talos, store=tmp_path / "p.zarr", engine="ray", **kw)
     assert int(local.fits.sum()) == 36 and sum(s["states"] > 0 for s in run.tiles) == 4
     assert (run.open().tiles_done == 1).all()

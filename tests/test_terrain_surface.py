@@ -12,7 +12,7 @@ import pytest
 
 from conftest import normal_at
 from tracktrav.terrain.dem import Terrain
-from tracktrav.terrain.surface import (FOOTPRINT_OFF_MAP, FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code,
+from tracktrav.terrain.surface import (FOOTPRINT_OFF_MAP, FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, grid_of,
                                        grid_from_heights, heights_and_gradients, surface_height,
                                        surface_height_gradient)
 
@@ -105,7 +105,7 @@ def test_linear_inside_each_triangle_with_the_main_diagonal():
     x0, x1, y0, y1 = terrain.bounds
     x = rng.uniform(x0, x1, 400)
     y = rng.uniform(y0, y1, 400)
-    got = heights_and_gradients(terrain.heights, terrain.origin, terrain.resolution, x, y)
+    got = heights_and_gradients(grid_of(terrain), x, y)
     expected = np.array([barycentric_height(terrain.heights, terrain.origin, terrain.resolution, a, b)
                          for a, b in zip(x, y)])
     np.testing.assert_allclose(got, expected, atol=1e-12, rtol=0)

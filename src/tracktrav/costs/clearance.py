@@ -34,7 +34,7 @@ if TYPE_CHECKING:  # (names of the hints only; importing them here would be circ
 
 
 @numba.njit(cache=True, nogil=True)
-def directed_hausdorff_grid(points, heights, origin_x, origin_y, resolution, max_radius=np.inf):
+def directed_hausdorff_grid(points, grid, max_radius=np.inf):
     """Directed Hausdorff distance from ``points`` to the finite cell centres of a grid (numba kernel).
 
     Callable from Python and from other ``numba.njit`` code (serial; one scratch array). The two
@@ -43,9 +43,10 @@ def directed_hausdorff_grid(points, heights, origin_x, origin_y, resolution, max
 
     Parameters
     ----------
-    points, heights, origin_x, origin_y, resolution
-        As for `directed_hausdorff_surface` (``heights[i, j]`` is the height of the cell centre
-        ``(origin_x + j * resolution, origin_y + i * resolution)``; NaN cells are skipped).
+    points, grid
+        As for `directed_hausdorff_surface` (``grid.heights[i, j]`` is the height of the cell centre
+        ``(origin_x + (j + col0) * resolution, origin_y + (i + row0) * resolution)``, `TerrainGrid`;
+        NaN cells are skipped).
     max_radius : float, metres, optional
         Only cells within this horizontal distance of a sample count as its vicinity.
 
@@ -54,10 +55,10 @@ def directed_hausdorff_grid(points, heights, origin_x, origin_y, resolution, max
     float, metres: ``sup_r min_m |r - m|``. NaN if ``points`` is empty, holds a non-finite
     coordinate, or some sample has no finite cell within ``max_radius``.
     """
-    rows, cols = heights.shape
+    rows, cols = grid.heights.shape
     if points.shape[0] == 0 or rows == 0 or cols == 0:
         return np.nan
-    return directed_hausdorff_two_pass(points, heights, origin_x, origin_y, resolution, max_radius, CELLS)
+    return directed_hausdorff_two_pass(points, grid, max_radius, CELLS)
 
 
 def ground_clearance(points: ArrayLike, terrain: Terrain, *, m_vic: str = "surface",
@@ -96,7 +97,9 @@ def ground_clearance(points: ArrayLike, terrain: Terrain, *, m_vic: str = "surfa
         raise InputError(f"m_vic must be 'surface' or 'cells', got {m_vic!r}")
     pts = check_points3(points, "points", allow_empty=False, finite=False)
     radius = np.inf if max_radius is None else check_positive(max_radius, "max_radius")
-    g = _KERNELS[m_vic](pts, terrain.heights, terrain.origin[0], terrain.origin[1], terrain.resolution, radius)
+    from ..terrain.surface import grid_of
+
+    g = _KERNELS[m_vic](pts, grid_of(terrain), radius)
     if g != g:  # NaN: bad points (the kernels give NaN for them too) or no known terrain near a sample
         check_finite_points3(pts, "points")
     return float(g)

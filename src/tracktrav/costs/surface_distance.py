@@ -73,12 +73,15 @@ def point_triangle_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
 
 
 @numba.njit(cache=True, nogil=True)
-def _square_dist2(px, py, pz, heights, i, j, origin_x, origin_y, resolution, r_max2, best2):
-    """min(best2, squared distance to the two triangles of square (i, j)); skips it by its bounding box."""
-    x0 = origin_x + j * resolution
-    x1 = origin_x + (j + 1) * resolution
-    y0 = origin_y + i * resolution
-    y1 = origin_y + (i + 1) * resolution
+def _square_dist2(px, py, pz, grid, i, j, r_max2, best2):
+    """min(best2, squared distance to the two triangles of the array's square (i, j)); skips it by
+    its bounding box. Its corners are computed in the grid's frame (`TerrainGrid`)."""
+    heights, resolution = grid.heights, grid.resolution
+    jf, i_f = j + grid.col0, i + grid.row0
+    x0 = grid.origin_x + jf * resolution
+    x1 = grid.origin_x + (jf + 1) * resolution
+    y0 = grid.origin_y + i_f * resolution
+    y1 = grid.origin_y + (i_f + 1) * resolution
     gx = max(0.0, max(x0 - px, px - x1))
     gy = max(0.0, max(y0 - py, py - y1))
     gh2 = gx * gx + gy * gy
@@ -108,20 +111,23 @@ def _square_dist2(px, py, pz, heights, i, j, origin_x, origin_y, resolution, r_m
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _own_square(px, py, origin_x, origin_y, inv, rows, cols):
-    """(row, col) of the square holding (x, y) (clipped to the grid) and the fractional position in it."""
-    fx = (px - origin_x) * inv
-    fy = (py - origin_y) * inv
-    sj = int(min(max(math.floor(fx), 0.0), cols - 2.0))
-    si = int(min(max(math.floor(fy), 0.0), rows - 2.0))
-    return si, sj, fx - sj, fy - si
+def _own_square(px, py, grid):
+    """(row, col) of the array's square holding (x, y) (clipped to it) and the fractional position
+    in it (computed in the grid's frame, then shifted into the array)."""
+    rows, cols = grid.heights.shape
+    r0, c0 = grid.row0, grid.col0
+    fx = (px - grid.origin_x) * grid.inv_res
+    fy = (py - grid.origin_y) * grid.inv_res
+    sj = int(min(max(math.floor(fx), float(c0)), c0 + cols - 2.0))
+    si = int(min(max(math.floor(fy), float(r0)), r0 + rows - 2.0))
+    return si - r0, sj - c0, fx - sj, fy - si
 
 
 @numba.njit(cache=True, nogil=True)
-def _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution):
+def _vertical_gap2(px, py, pz, grid):
     """Squared vertical distance to the surface straight below or above: an upper bound (inf if unknown)."""
-    rows, cols = heights.shape
-    si, sj, tx, ty = _own_square(px, py, origin_x, origin_y, 1.0 / resolution, rows, cols)
+    heights = grid.heights
+    si, sj, tx, ty = _own_square(px, py, grid)
     if tx < 0.0 or tx > 1.0 or ty < 0.0 or ty > 1.0:
         return np.inf  # off the grid: no surface point straight below
     h00 = heights[si, sj]
@@ -138,15 +144,16 @@ def _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution):
 
 
 @numba.njit(cache=True, nogil=True)
-def _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, stop2):
+def _min_surface_dist2(px, py, pz, grid, r_max2, stop2):
     """Squared distance to the nearest known triangle whose square is within the radius; inf if none.
 
     Visits square rings of squares around the one holding the point until a ring's smallest
     possible horizontal distance reaches the best so far (exact), or the best is <= ``stop2``.
     """
-    rows, cols = heights.shape
+    rows, cols = grid.heights.shape
+    resolution = grid.resolution
     n_r, n_c = rows - 1, cols - 1
-    si, sj, tx, ty = _own_square(px, py, origin_x, origin_y, 1.0 / resolution, rows, cols)
+    si, sj, tx, ty = _own_square(px, py, grid)
     # squares of ring k >= 1 lie at least (k - 1 + m) cells away horizontally
     m = max(0.0, min(min(tx, 1.0 - tx), min(ty, 1.0 - ty)))
     k_last = max(max(si, n_r - 1 - si), max(sj, n_c - 1 - sj))
@@ -161,14 +168,12 @@ def _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_ma
         for i in range(i_lo, i_hi + 1):
             if i == si - k or i == si + k:
                 for j in range(j_lo, j_hi + 1):
-                    best2 = _square_dist2(px, py, pz, heights, i, j, origin_x, origin_y, resolution, r_max2, best2)
+                    best2 = _square_dist2(px, py, pz, grid, i, j, r_max2, best2)
             else:
                 if sj - k >= 0:
-                    best2 = _square_dist2(px, py, pz, heights, i, sj - k, origin_x, origin_y, resolution, r_max2,
-                                          best2)
+                    best2 = _square_dist2(px, py, pz, grid, i, sj - k, r_max2, best2)
                 if sj + k <= n_c - 1:
-                    best2 = _square_dist2(px, py, pz, heights, i, sj + k, origin_x, origin_y, resolution, r_max2,
-                                          best2)
+                    best2 = _square_dist2(px, py, pz, grid, i, sj + k, r_max2, best2)
         if best2 <= stop2:
             break
     return best2
@@ -180,21 +185,21 @@ SURFACE, CELLS = 0, 1
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _upper_bound2(vicinity, px, py, pz, heights, origin_x, origin_y, resolution, r_max2):
+def _upper_bound2(vicinity, px, py, pz, grid, r_max2):
     if vicinity == SURFACE:
-        return _vertical_gap2(px, py, pz, heights, origin_x, origin_y, resolution)
-    return _cells.upper_bound2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2)
+        return _vertical_gap2(px, py, pz, grid)
+    return _cells.upper_bound2(px, py, pz, grid, r_max2)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _exact_dist2(vicinity, px, py, pz, heights, origin_x, origin_y, resolution, r_max2, stop2):
+def _exact_dist2(vicinity, px, py, pz, grid, r_max2, stop2):
     if vicinity == SURFACE:
-        return _min_surface_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, stop2)
-    return _cells.min_dist2(px, py, pz, heights, origin_x, origin_y, resolution, r_max2, stop2)
+        return _min_surface_dist2(px, py, pz, grid, r_max2, stop2)
+    return _cells.min_dist2(px, py, pz, grid, r_max2, stop2)
 
 
 @numba.njit(cache=True, nogil=True)
-def directed_hausdorff_two_pass(points, heights, origin_x, origin_y, resolution, max_radius, vicinity):
+def directed_hausdorff_two_pass(points, grid, max_radius, vicinity):
     """sup over ``points`` (P, 3) of the distance to ``vicinity`` (`SURFACE` or `CELLS`), metres; NaN
     if a point is not finite or has nothing known within ``max_radius``. Both kernels of G search so.
 
@@ -212,18 +217,16 @@ def directed_hausdorff_two_pass(points, heights, origin_x, origin_y, resolution,
         px, py, pz = points[p, 0], points[p, 1], points[p, 2]
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
             return np.nan
-        upper2[p] = _upper_bound2(vicinity, px, py, pz, heights, origin_x, origin_y, resolution, r_max2)
+        upper2[p] = _upper_bound2(vicinity, px, py, pz, grid, r_max2)
         if upper2[p] > upper2[first]:
             first = p
-    sup2 = _exact_dist2(vicinity, points[first, 0], points[first, 1], points[first, 2], heights, origin_x, origin_y,
-                        resolution, r_max2, -1.0)
+    sup2 = _exact_dist2(vicinity, points[first, 0], points[first, 1], points[first, 2], grid, r_max2, -1.0)
     if sup2 == np.inf:
         return np.nan
     for p in range(n_points):
         if upper2[p] <= sup2:
             continue
-        best2 = _exact_dist2(vicinity, points[p, 0], points[p, 1], points[p, 2], heights, origin_x, origin_y,
-                             resolution, r_max2, sup2)
+        best2 = _exact_dist2(vicinity, points[p, 0], points[p, 1], points[p, 2], grid, r_max2, sup2)
         if best2 == np.inf:
             return np.nan
         if best2 > sup2:
@@ -232,7 +235,7 @@ def directed_hausdorff_two_pass(points, heights, origin_x, origin_y, resolution,
 
 
 @numba.njit(cache=True, nogil=True)
-def directed_hausdorff_surface(points, heights, origin_x, origin_y, resolution, max_radius=np.inf):
+def directed_hausdorff_surface(points, grid, max_radius=np.inf):
     """Directed Hausdorff distance from ``points`` to the triangulated DEM surface (numba kernel).
 
     Callable from Python and from other ``numba.njit`` code (serial; one scratch array). The two
@@ -242,10 +245,8 @@ def directed_hausdorff_surface(points, heights, origin_x, origin_y, resolution, 
     Parameters
     ----------
     points : ndarray of shape (P, 3), float64, metres, world frame
-    heights : ndarray of shape (rows, cols), float64, metres (rows, cols >= 2; NaN = unknown)
-    origin_x, origin_y : float, metres
-        World (x, y) of the centre of cell [0, 0].
-    resolution : float, metres (> 0)
+    grid : TerrainGrid (`tracktrav.terrain.surface.grid_of`: the DEM's heights, rows, cols >= 2,
+        NaN = unknown, and where its cells are)
     max_radius : float, metres, optional
         Only squares within this horizontal distance of a sample count as its vicinity.
 
@@ -254,7 +255,7 @@ def directed_hausdorff_surface(points, heights, origin_x, origin_y, resolution, 
     float, metres. NaN if ``points`` is empty or not finite, or a sample has no known triangle
     within ``max_radius``.
     """
-    rows, cols = heights.shape
+    rows, cols = grid.heights.shape
     if points.shape[0] == 0 or rows < 2 or cols < 2:
         return np.nan
-    return directed_hausdorff_two_pass(points, heights, origin_x, origin_y, resolution, max_radius, SURFACE)
+    return directed_hausdorff_two_pass(points, grid, max_radius, SURFACE)

@@ -14,9 +14,9 @@ states with the same `assess_many` call the single-process map makes, and return
 layers; the driver writes them to the store and records the tile (`SiteStore.write_tile`). A
 driver killed at any point and run again solves only the tiles not recorded.
 
-Numbers: the states of a tile are the single-process map's own (same x, y, yaw floats); the window's
-origin is the DEM's origin plus the window's offset, so terrain lookups differ from the whole-DEM
-map's in the last bits of a coordinate (see docs/site-maps.md for what that does to the results).
+Numbers: the states of a tile are the single-process map's own (same x, y, yaw floats), and the
+window keeps the DEM's origin and its (row, col) offset (`Terrain.in_frame`), so every terrain lookup
+computes the whole DEM's floats: a tiled map equals the map in one piece bit for bit (docs/site-maps.md).
 """
 
 from __future__ import annotations

@@ -43,7 +43,8 @@ class DemGeometry:
 
 
 def window_terrain(heights: np.ndarray, geometry: DemGeometry, window) -> Terrain:
-    """The `Terrain` of a window's heights, with its origin computed as `Terrain.crop` does.
+    """The `Terrain` of a window's heights in the DEM's frame (`Terrain.in_frame`): its lookups are
+    the whole DEM's, bit for bit, and its origin is computed as `Terrain.crop` does.
 
     A window with no known cell becomes a terrain whose first cell is 0 m: that cell lies outside
     the footprint of every state the window serves (a halo away), so each state still reads as on
@@ -54,7 +55,7 @@ def window_terrain(heights: np.ndarray, geometry: DemGeometry, window) -> Terrai
     h = np.array(heights, dtype=np.float64)
     if not np.isfinite(h).any():
         h[0, 0] = 0.0
-    return Terrain(h, res, (geometry.origin[0] + j0 * res, geometry.origin[1] + i0 * res))
+    return Terrain.in_frame(h, res, geometry.origin, (i0, j0))
 
 
 class ArraySource:

@@ -290,15 +290,18 @@ def extract_patch(terrain: Terrain, robot: RobotModel, x: float, y: float, margi
     res = terrain.resolution
     half = int(np.ceil(patch_half_size(robot, margin) / res))
     n = 2 * half + 1
-    jc = int(np.rint((x - terrain.origin[0]) / res))
-    ic = int(np.rint((y - terrain.origin[1]) / res))
+    # the centre cell and the patch's origin in the terrain's frame (`Terrain.frame`): a window of a
+    # DEM cuts the whole DEM's patch, same heights and same origin floats
+    (ox, oy), (r0, c0) = terrain.frame
+    jc = int(np.rint((x - ox) / res)) - c0
+    ic = int(np.rint((y - oy) / res)) - r0
     h = np.full((n, n), np.nan)
     rows, cols = terrain.shape
     i0, j0 = ic - half, jc - half
     si, sj = max(i0, 0), max(j0, 0)
     ei, ej = min(i0 + n, rows), min(j0 + n, cols)
     h[si - i0:ei - i0, sj - j0:ej - j0] = terrain.heights[si:ei, sj:ej]
-    patch = Terrain(h, res, (terrain.origin[0] + j0 * res, terrain.origin[1] + i0 * res))
+    patch = Terrain(h, res, (ox + (j0 + c0) * res, oy + (i0 + r0) * res))
     unknown = np.isnan(h)
     if unknown.any():
         h = np.where(unknown, np.nanmin(h) - UNKNOWN_DEPTH, h)

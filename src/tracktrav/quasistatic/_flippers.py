@@ -40,7 +40,7 @@ import math
 import numba
 import numpy as np
 
-from ..terrain.surface import surface_height
+from ..terrain.surface import grid_height
 
 #: the grazing rule: a hull within this vertical distance (m) of the surface touches it.
 GRAZE = 1e-4
@@ -87,9 +87,9 @@ def segment_gap(grid, ax, ay, az, bx, by, bz):
     where, a + u (b - a); NaN gap where it leaves the known terrain. Along the segment the surface
     is linear between its crossings of the triangles' edges (the grid lines and the cells'
     diagonals), so the minimum is at an end or a crossing."""
-    heights, ox, oy, inv = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
-    ga = az - surface_height(heights, ox, oy, inv, ax, ay)
-    gb = bz - surface_height(heights, ox, oy, inv, bx, by)
+    ox, oy, inv = grid.origin_x, grid.origin_y, grid.inv_res
+    ga = az - grid_height(grid, ax, ay)
+    gb = bz - grid_height(grid, bx, by)
     if ga != ga or gb != gb:
         return math.nan, 0.0
     gmin, umin = (ga, 0.0) if ga <= gb else (gb, 1.0)
@@ -108,7 +108,7 @@ def segment_gap(grid, ax, ay, az, bx, by, bz):
             t = (c - u0) / (u1 - u0)
             if 0.0 < t < 1.0:
                 x, y = ax + t * (bx - ax), ay + t * (by - ay)
-                g = az + t * (bz - az) - surface_height(heights, ox, oy, inv, x, y)
+                g = az + t * (bz - az) - grid_height(grid, x, y)
                 if g != g:
                     return math.nan, 0.0
                 if g < gmin:
@@ -159,7 +159,6 @@ def _start_overlap(grid, chain, n_chain, half_w, a0, Af, cf, slope, world, witne
     ``world`` : scratch (>= 4 n_chain, 4): the corners in the world and their gaps. ``witness``
     (3,) out: on overlap, the surface's point (world, m) under the hull point found within GRAZE.
     """
-    heights, ox, oy, inv = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
     ca, sa = math.cos(a0), math.sin(a0)
     n = 2 * n_chain - 2  # the profile's corners: the chain, then its mirror image without its ends
     longest = 0.0
@@ -174,7 +173,7 @@ def _start_overlap(grid, chain, n_chain, half_w, a0, Af, cf, slope, world, witne
             c = 2 * i + face
             for r in range(3):
                 world[c, r] = cf[r] + Af[r, 0] * u0 + Af[r, 1] * u1 + Af[r, 2] * u2
-            h = surface_height(heights, ox, oy, inv, world[c, 0], world[c, 1])
+            h = grid_height(grid, world[c, 0], world[c, 1])
             g = world[c, 2] - GRAZE - h
             if g != g:
                 return -1
@@ -197,7 +196,7 @@ def _start_overlap(grid, chain, n_chain, half_w, a0, Af, cf, slope, world, witne
             if g <= 0.0:
                 x = world[a, 0] + u * (world[b, 0] - world[a, 0])
                 y = world[a, 1] + u * (world[b, 1] - world[a, 1])
-                witness[0], witness[1], witness[2] = x, y, surface_height(heights, ox, oy, inv, x, y)
+                witness[0], witness[1], witness[2] = x, y, grid_height(grid, x, y)
                 return 1
     return 0
 
@@ -235,12 +234,12 @@ def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, ca, sa, half_w, B, r):
     turned to the start angle (p, its polar angle psi and radius), the side of the width's slab
     (-1, 0 inside, 1) and whether it is known (1.0) or not (0.0). Indexed in place: a row view
     per vertex costs a reference count."""
-    heights = grid.heights
+    heights, r0, c0 = grid.heights, grid.row0, grid.col0
     for c in range(B.shape[1]):
         B[r, c, _OK] = 0.0
-    dy = grid.origin_y + i * grid.resolution - cf[1]
+    dy = grid.origin_y + i * grid.resolution - cf[1]  # i, j count in the grid's frame (`TerrainGrid`)
     for j in range(j_lo, j_hi + 1):
-        h = heights[i, j]
+        h = heights[i - r0, j - c0]
         if h != h:
             continue
         dx = grid.origin_x + j * grid.resolution - cf[0]
@@ -393,10 +392,12 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     fx = (cf[0] - grid.origin_x) * grid.inv_res
     fy = (cf[1] - grid.origin_y) * grid.inv_res
     rc = (r_h + diag) * grid.inv_res
-    i0 = max(0, int(math.ceil(fy - rc)))
-    i1 = min(rows - 1, int(math.floor(fy + rc)))
-    jb = max(0, int(math.ceil(fx - rc)))
-    je = min(cols - 1, int(math.floor(fx + rc)))
+    # rows and columns in the grid's frame (`TerrainGrid`): the array holds [row0, row0 + rows) x ...
+    row0, col0 = grid.row0, grid.col0
+    i0 = max(row0, int(math.ceil(fy - rc)))
+    i1 = min(row0 + rows - 1, int(math.floor(fy + rc)))
+    jb = max(col0, int(math.ceil(fx - rc)))
+    je = min(col0 + cols - 1, int(math.floor(fx + rc)))
     if i1 < i0 or je < jb:
         return a_hi, AT_LIMIT, False
     rows_buf = np.empty((2, je - jb + 2, 9))  # rows i and i + 1 of the window (one spare column)

@@ -24,7 +24,7 @@ import numpy as np
 from ..costs.orientation import orientation_cost_kernel
 from ..costs.stability import angle_stability_kernel
 from ..costs.surface_distance import directed_hausdorff_surface
-from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, surface_height
+from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, grid_height
 from ._equilibrium import equilibrium, new_lp
 from ._flippers import CONTACT, first_contact, flipper_frame
 from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, start_pose, support_solve, to_base
@@ -92,7 +92,6 @@ def _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits):
     (com, n_contacts).
     """
     R, T, cq, sq, pb = ws.R, ws.T, ws.cq, ws.sq, ws.pb
-    heights, ox, oy, inv_res = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
     nb = robot.coupling.shape[0]
     nf = robot.flip_start.shape[0]
     com = np.zeros(3)
@@ -121,7 +120,7 @@ def _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits):
             wx = cf[0] + Af[0, 0] * u0 + Af[0, 1] * u1 + Af[0, 2] * u2
             wy = cf[1] + Af[1, 0] * u0 + Af[1, 1] * u1 + Af[1, 2] * u2
             wz = cf[2] + Af[2, 0] * u0 + Af[2, 1] * u1 + Af[2, 2] * u2
-            if wz - surface_height(heights, ox, oy, inv_res, wx, wy) < CONTACT_GAP:
+            if wz - grid_height(grid, wx, wy) < CONTACT_GAP:
                 cand[nc, 0], cand[nc, 1], cand[nc, 2] = wx, wy, wz
                 nc += 1
         if vertex_hits[k, 3] > 0.0:
@@ -215,8 +214,7 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
         for r in range(3):
             under[i, r] = T[r] + R[r, 0] * pb[0] + R[r, 1] * pb[1] + R[r, 2] * pb[2]
     out_f[Z], out_f[ROLL], out_f[PITCH] = theta[0], theta[1], theta[2]
-    out_f[G_COST] = directed_hausdorff_surface(under, grid.heights, grid.origin_x, grid.origin_y, grid.resolution,
-                                               math.inf)
+    out_f[G_COST] = directed_hausdorff_surface(under, grid, math.inf)
     out_f[O_COST] = orientation_cost_kernel(theta[1], theta[2], 0.0, opts[OPT_W_ROLL], opts[OPT_W_PITCH],
                                             opts[OPT_W_YAW])
     a_cost, _ = angle_stability_kernel(ws.cand, nc, com, ws.angles, ws.hull_index)

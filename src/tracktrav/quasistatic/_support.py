@@ -30,7 +30,7 @@ import numpy as np
 
 from ..result import TIP_ANGLE
 from ..terrain.features import add_plane_moments
-from ..terrain.surface import surface_height_gradient
+from ..terrain.surface import grid_height_gradient
 from ..transforms import _rpy_from_plane, rotation_rpy_kernel
 from ._qp import solve_qp
 
@@ -125,7 +125,6 @@ def sample_gaps(robot, grid, frame, idx, count, gaps, slopes):
     """
     R, _, _, T, cq, sq = frame
     pts, roots, piv = robot.pts, robot.pts_root, robot.bogie_pivot
-    heights, ox, oy, inv_res = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
     n = pts.shape[0] if count < 0 else count
     lowest = math.inf
     for t in range(n):
@@ -134,7 +133,7 @@ def sample_gaps(robot, grid, frame, idx, count, gaps, slopes):
         wx = T[0] + R[0, 0] * p0 + R[0, 1] * p1 + R[0, 2] * p2
         wy = T[1] + R[1, 0] * p0 + R[1, 1] * p1 + R[1, 2] * p2
         wz = T[2] + R[2, 0] * p0 + R[2, 1] * p1 + R[2, 2] * p2
-        h, hx, hy = surface_height_gradient(heights, ox, oy, inv_res, wx, wy)
+        h, hx, hy = grid_height_gradient(grid, wx, wy)
         if h != h:
             return math.nan
         gap = wz - h
@@ -312,15 +311,16 @@ def initial_orientation(robot, grid, x, y, yaw, reach):
     """(roll, pitch) of the least-squares plane of the known cells within ``reach`` of (x, y)."""
     heights = grid.heights
     rows, cols = heights.shape
+    r0, c0 = grid.row0, grid.col0  # i, j count in the grid's frame (`TerrainGrid`)
     fx = (x - grid.origin_x) * grid.inv_res
     fy = (y - grid.origin_y) * grid.inv_res
     rc = reach * grid.inv_res
     s = np.zeros(9)  # n, sx, sy, sxx, sxy, syy, sh, sxh, syh (cell units, relative to the state)
-    for i in range(max(0, int(math.ceil(fy - rc))), min(rows - 1, int(math.floor(fy + rc))) + 1):
+    for i in range(max(r0, int(math.ceil(fy - rc))), min(r0 + rows - 1, int(math.floor(fy + rc))) + 1):
         dy = i - fy
-        for j in range(max(0, int(math.ceil(fx - rc))), min(cols - 1, int(math.floor(fx + rc))) + 1):
+        for j in range(max(c0, int(math.ceil(fx - rc))), min(c0 + cols - 1, int(math.floor(fx + rc))) + 1):
             dx = j - fx
-            h = heights[i, j]
+            h = heights[i - r0, j - c0]
             if dx * dx + dy * dy > rc * rc or h != h:
                 continue
             add_plane_moments(s, dx, dy, h)
@@ -380,12 +380,14 @@ def gather_vertices(robot, grid, R, T, radius, vbuf):
         x_lo, x_hi = min(x_lo, c0 - hx), max(x_hi, c0 + hx)
         y_lo, y_hi = min(y_lo, c1 - hy), max(y_hi, c1 + hy)
     r00, r10, r20, r01, r11, r21 = R[0, 0], R[1, 0], R[2, 0], R[0, 1], R[1, 1], R[2, 1]
-    i_lo, i_hi = max(0, int(math.ceil(fy - rc))), min(rows - 1, int(math.floor(fy + rc)))
-    j_lo, j_hi = max(0, int(math.ceil(fx - rc))), min(cols - 1, int(math.floor(fx + rc)))
+    # rows and columns in the grid's frame (`TerrainGrid`), the array shifted by (row0, col0)
+    g_r0, g_c0 = grid.row0, grid.col0
+    i_lo, i_hi = max(g_r0, int(math.ceil(fy - rc))), min(g_r0 + rows - 1, int(math.floor(fy + rc)))
+    j_lo, j_hi = max(g_c0, int(math.ceil(fx - rc))), min(g_c0 + cols - 1, int(math.floor(fx + rc)))
     for i in range(i_lo, i_hi + 1):
         dy = grid.origin_y + i * res - T[1]
         for j in range(j_lo, j_hi + 1):
-            h = heights[i, j]
+            h = heights[i - g_r0, j - g_c0]
             if h != h:
                 continue
             dx = grid.origin_x + j * res - T[0]

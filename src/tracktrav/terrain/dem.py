@@ -30,6 +30,12 @@ def grid_bounds(shape, origin, resolution: float) -> tuple[float, float, float, 
     return (x0, x0 + (cols - 1) * resolution, y0, y0 + (rows - 1) * resolution)
 
 
+def frame_cell_centre(grid_origin, resolution: float, row: int, col: int) -> np.ndarray:
+    """(x, y) of cell (row, col) of a frame whose cell [0, 0] is centred at ``grid_origin``, metres:
+    the one formula (``origin + index * resolution``) every window's origin is computed with."""
+    return np.array([float(grid_origin[0]) + col * resolution, float(grid_origin[1]) + row * resolution])
+
+
 def grid_size(shape, origin, resolution: float) -> tuple[float, float]:
     """(size_x, size_y) spanned by the cell centres of the grid of `grid_bounds`, metres."""
     x_min, x_max, y_min, y_max = grid_bounds(shape, origin, resolution)
@@ -48,11 +54,23 @@ class Terrain:
         Cell size, metres.
     origin : ndarray of shape (2,), float64, metres
         World (x, y) of the centre of cell [0, 0].
+    grid_origin : ndarray of shape (2,), float64, metres, optional
+        A window of a larger DEM (`Terrain.cells`, `Terrain.in_frame`): that DEM's ``origin``, the
+        frame its cells are counted in. Default: ``origin``.
+    grid_offset : (int, int), optional
+        (row, col) of cell [0, 0] in that frame; ``origin`` must then be
+        ``grid_origin + (col, row) * resolution`` (computed so). Default (0, 0).
+
+    Every lookup (`height_at`, the kernels through `surface.grid_of`) computes a point's fractional
+    cell index and the cells' centres in the frame, so a window answers with the whole DEM's floats,
+    bit for bit; ``origin`` stays the window's first cell centre (extents, plots).
     """
 
     heights: np.ndarray
     resolution: float
     origin: np.ndarray
+    grid_origin: np.ndarray | None = None
+    grid_offset: tuple[int, int] = (0, 0)
 
     def __post_init__(self):
         raw = self.heights if isinstance(self.heights, np.ndarray) else np.asarray(self.heights)
@@ -79,18 +97,69 @@ class Terrain:
         if origin.shape != (2,) or not np.isfinite(origin).all() or np.abs(origin).max() > MAX_COORDINATE:
             raise InputError(f"terrain origin must be two finite numbers (x, y) within +/-{MAX_COORDINATE:g} m, "
                              f"got {quote(self.origin)}")
+        grid_origin, offset = self._check_frame(origin, resolution)
         heights = np.ascontiguousarray(heights)
         heights.setflags(write=False)
         origin.setflags(write=False)
         object.__setattr__(self, "heights", heights)
         object.__setattr__(self, "resolution", resolution)
         object.__setattr__(self, "origin", origin)
+        object.__setattr__(self, "grid_origin", grid_origin)
+        object.__setattr__(self, "grid_offset", offset)
+
+    def _check_frame(self, origin: np.ndarray, resolution: float):
+        """(grid_origin, grid_offset) validated: the window's origin must be the frame's cell centre."""
+        if self.grid_origin is None:
+            if tuple(self.grid_offset) != (0, 0):
+                raise InputError(f"terrain grid_offset {quote(self.grid_offset)} needs a grid_origin")
+            return origin, (0, 0)
+        try:
+            grid_origin = np.array(self.grid_origin, dtype=np.float64).reshape(-1)
+            offset = tuple(int(v) for v in self.grid_offset)
+            whole = [float(v) == int(v) for v in self.grid_offset]
+        except (TypeError, ValueError):
+            grid_origin, offset, whole = np.full(1, np.nan), (0, 0), [False]
+        if (grid_origin.shape != (2,) or not np.isfinite(grid_origin).all() or len(offset) != 2 or not all(whole)
+                or np.abs(grid_origin).max() > MAX_COORDINATE):
+            raise InputError(f"terrain grid_origin must be two finite numbers and grid_offset two whole numbers "
+                             f"(row, col), got {quote(self.grid_origin)} and {quote(self.grid_offset)}")
+        expected = frame_cell_centre(grid_origin, resolution, offset[0], offset[1])
+        if not np.array_equal(origin, expected):
+            raise InputError(f"terrain origin {quote(origin.tolist())} is not cell {offset} of its frame "
+                             f"({expected[0]!r}, {expected[1]!r}): build windows with Terrain.in_frame or "
+                             "Terrain.cells")
+        grid_origin.setflags(write=False)
+        return grid_origin, offset
+
+    @classmethod
+    def in_frame(cls, heights: ArrayLike, resolution: float, grid_origin, offset) -> "Terrain":
+        """A window of a DEM: ``heights`` are the DEM's cells from (row, col) = ``offset`` on, and
+        ``grid_origin`` (x, y) metres is the DEM's origin; its lookups are the DEM's, bit for bit."""
+        res = check_positive(resolution, "terrain resolution")
+        ox, oy = (float(v) for v in np.asarray(grid_origin, dtype=float).reshape(2))
+        r0, c0 = (int(v) for v in offset)
+        return cls(heights, res, frame_cell_centre((ox, oy), res, r0, c0), grid_origin=(ox, oy), grid_offset=(r0, c0))
+
+    def cells(self, rows: tuple[int, int], cols: tuple[int, int]) -> "Terrain":
+        """The window of cells [rows[0], rows[1]) x [cols[0], cols[1]) in this terrain's frame
+        (its lookups equal this terrain's, bit for bit)."""
+        (i0, i1), (j0, j1) = rows, cols
+        r, c = self.grid_offset
+        return Terrain.in_frame(self.heights[i0:i1, j0:j1], self.resolution, self.grid_origin, (r + i0, c + j0))
+
+    @property
+    def frame(self) -> tuple[tuple[float, float], tuple[int, int]]:
+        """((x, y) of the frame's cell [0, 0], metres; (row, col) of this terrain's cell [0, 0] in it)."""
+        return ((float(self.grid_origin[0]), float(self.grid_origin[1])),
+                (int(self.grid_offset[0]), int(self.grid_offset[1])))
 
     def __setstate__(self, state: dict) -> None:
         """Unpickled (in a worker process): the arrays read-only again, as `__post_init__` leaves
         them. Compiled kernels are typed on that flag: a writable copy made numba compile a second
         version of every kernel that reads the terrain (about 10 s each) in the workers."""
-        for name in ("heights", "origin"):
+        state.setdefault("grid_origin", state.get("origin"))  # pickled before windows had a frame
+        state.setdefault("grid_offset", (0, 0))
+        for name in ("heights", "origin", "grid_origin"):
             if isinstance(state.get(name), np.ndarray):
                 state[name].setflags(write=False)
         self.__dict__.update(state)
@@ -119,8 +188,9 @@ class Terrain:
     def xy_grid(self) -> tuple[np.ndarray, np.ndarray]:
         """World coordinates of every cell centre, each of shape (rows, cols), metres."""
         rows, cols = self.shape
-        xs = self.origin[0] + self.resolution * np.arange(cols)
-        ys = self.origin[1] + self.resolution * np.arange(rows)
+        r0, c0 = self.grid_offset
+        xs = self.grid_origin[0] + self.resolution * np.arange(c0, c0 + cols)
+        ys = self.grid_origin[1] + self.resolution * np.arange(r0, r0 + rows)
         return np.meshgrid(xs, ys)
 
     def contains(self, x: ArrayLike, y: ArrayLike, margin: float = 0.0) -> np.ndarray:
@@ -132,9 +202,10 @@ class Terrain:
 
     # ------------------------------------------------------------------ queries
     def _cell_coords(self, x, y):
+        """Fractional (col, row) of (x, y) in the frame (of this terrain's cells: minus its offset)."""
         with np.errstate(over="ignore", invalid="ignore"):  # far-off points become inf and are refused
-            fx = (np.asarray(x, dtype=float) - self.origin[0]) / self.resolution
-            fy = (np.asarray(y, dtype=float) - self.origin[1]) / self.resolution
+            fx = (np.asarray(x, dtype=float) - self.grid_origin[0]) / self.resolution
+            fy = (np.asarray(y, dtype=float) - self.grid_origin[1]) / self.resolution
         return fx, fy
 
     def height_at(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
@@ -156,9 +227,9 @@ class Terrain:
         return out[..., 1], out[..., 2]
 
     def _surface(self, x, y) -> np.ndarray:
-        from .surface import heights_and_gradients
+        from .surface import grid_of, heights_and_gradients
 
-        return heights_and_gradients(self.heights, self.origin, self.resolution, x, y)
+        return heights_and_gradients(grid_of(self), x, y)
 
     def crop(self, x: float, y: float, half_size: float) -> "Terrain":
         """The square patch of cells within ``half_size`` metres (in x and y) of world (x, y).
@@ -171,12 +242,12 @@ class Terrain:
         x = check_finite_float(x, "x")
         y = check_finite_float(y, "y")
         i0, j0, n = self.patch_window(x, y, half_size)
-        return Terrain(self.heights[i0:i0 + n, j0:j0 + n], self.resolution,
-                       (self.origin[0] + j0 * self.resolution, self.origin[1] + i0 * self.resolution))
+        return self.cells((i0, i0 + n), (j0, j0 + n))
 
     def window(self, x: float, y: float, half_size: float) -> "Terrain":
         """The cells within ``half_size`` metres (in x and y) of world (x, y), clipped by the map's
-        edges (unlike `crop`, which refuses a patch that does not fit); at least one cell."""
+        edges (unlike `crop`, which refuses a patch that does not fit); at least one cell. Both are
+        windows in this terrain's frame (`cells`)."""
         x = check_finite_float(x, "x")
         y = check_finite_float(y, "y")
         half = check_positive(half_size, "half_size")
@@ -184,12 +255,12 @@ class Terrain:
         fx, fy = self._cell_coords(x, y)
         if not (np.isfinite(fx) and np.isfinite(fy)):
             raise InputError(f"point (x={x:.6g}, y={y:.6g}) is too far from the terrain to be used")
-        j0 = int(np.clip(np.ceil(fx - half / self.resolution), 0, cols - 1))
-        j1 = int(np.clip(np.floor(fx + half / self.resolution), j0, cols - 1))
-        i0 = int(np.clip(np.ceil(fy - half / self.resolution), 0, rows - 1))
-        i1 = int(np.clip(np.floor(fy + half / self.resolution), i0, rows - 1))
-        return Terrain(self.heights[i0:i1 + 1, j0:j1 + 1], self.resolution,
-                       (self.origin[0] + j0 * self.resolution, self.origin[1] + i0 * self.resolution))
+        r0, c0 = self.grid_offset
+        j0 = int(np.clip(np.ceil(fx - half / self.resolution) - c0, 0, cols - 1))
+        j1 = int(np.clip(np.floor(fx + half / self.resolution) - c0, j0, cols - 1))
+        i0 = int(np.clip(np.ceil(fy - half / self.resolution) - r0, 0, rows - 1))
+        i1 = int(np.clip(np.floor(fy + half / self.resolution) - r0, i0, rows - 1))
+        return self.cells((i0, i1 + 1), (j0, j1 + 1))
 
     def patch_window(self, x: float, y: float, half_size: float) -> tuple[int, int, int]:
         """(row, col, n) of the n x n window of cells centred on the cell nearest (x, y).
@@ -200,7 +271,10 @@ class Terrain:
         half = int(np.ceil(check_positive(half_size, "half_size") / self.resolution))
         n = 2 * half + 1
         fx, fy = self._cell_coords(x, y)
-        jc, ic = float(np.rint(fx)), float(np.rint(fy))  # compared as floats: x = 1e308 must not overflow int
+        r0, c0 = self.grid_offset
+        # rounded in the frame (half to even is not shift-invariant), then counted from this terrain's
+        # cell [0, 0]; compared as floats: x = 1e308 must not overflow int
+        jc, ic = float(np.rint(fx)) - c0, float(np.rint(fy)) - r0
         rows, cols = self.shape
         if not (half <= jc < cols - half and half <= ic < rows - half):
             x_min, x_max, y_min, y_max = self.bounds
