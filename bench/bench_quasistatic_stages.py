@@ -25,6 +25,7 @@ import numpy as np
 
 from tracktrav.options import AssessOptions
 from tracktrav.quasistatic import _kernel as K
+from tracktrav.quasistatic import _kinematics, _start
 from tracktrav.quasistatic import _support as S
 from tracktrav.quasistatic import solver
 from tracktrav.quasistatic._equilibrium import EDGES, equilibrium, held_by, start_com, support_contacts
@@ -50,7 +51,7 @@ def _stages(robot, grid, states, ws, upto, counts, mu):
         code, slope = footprint_code(grid, x, y, robot.reach)
         if code != 0:
             continue
-        S.start_pose(robot, grid, x, y, yaw, 0.0, theta)
+        _start.start_pose(robot, grid, x, y, yaw, 0.0, theta)
         status, steps, nv = S.support_solve(robot, grid, x, y, yaw, slope, 60, ws, theta)
         S.lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, K.CONTACT_GAP)
         counts[i, 0], counts[i, 1], counts[i, 2], counts[i, 3] = steps, nv, ws.n_near[0], ws.n_near[1]
@@ -61,7 +62,7 @@ def _stages(robot, grid, states, ws, upto, counts, mu):
                                                   ws.corner_reach)
         if upto >= WITH_G:
             for j in range(robot.under_pts.shape[0]):
-                S.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
+                _kinematics.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
                 for r in range(3):
                     ws.under[j, r] = ws.T[r] + ws.R[r, 0] * ws.pb[0] + ws.R[r, 1] * ws.pb[1] + ws.R[r, 2] * ws.pb[2]
             acc += K.directed_hausdorff_surface(ws.under, grid, math.inf)
@@ -93,7 +94,7 @@ def _eq_only(robot, grid, states, ws, counts, mu):
         code, slope = footprint_code(grid, x, y, robot.reach)
         if code != 0:
             continue
-        S.start_pose(robot, grid, x, y, yaw, 0.0, theta)
+        _start.start_pose(robot, grid, x, y, yaw, 0.0, theta)
         status, steps, nv = S.support_solve(robot, grid, x, y, yaw, slope, 60, ws, theta)
         S.lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, K.CONTACT_GAP)
         for k in range(nf):
@@ -101,7 +102,7 @@ def _eq_only(robot, grid, states, ws, counts, mu):
             out_flip[k], _, _ = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex, ws.corner_at,
                                               ws.corner_reach)
         for j in range(robot.under_pts.shape[0]):
-            S.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
+            _kinematics.to_base(robot.under_pts[j], robot.under_root[j], robot.bogie_pivot, ws.cq, ws.sq, ws.pb)
             for r in range(3):
                 ws.under[j, r] = ws.T[r] + ws.R[r, 0] * ws.pb[0] + ws.R[r, 1] * ws.pb[1] + ws.R[r, 2] * ws.pb[2]
         acc += K.directed_hausdorff_surface(ws.under, grid, math.inf)

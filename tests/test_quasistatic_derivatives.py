@@ -1,6 +1,6 @@
 """Finite-difference checks of the analytic derivatives the quasi-static solver uses: the rows of
-`_support.sample_rows` (from `_support.sample_gaps`) and `_support.vertex_gaps` (d gap / d theta),
-and the gradient of `_support.potential` (Algorithm 2's first contact is closed-form, no derivative:
+`_gaps.sample_rows` (from `_gaps.sample_gaps`) and `_gaps.vertex_gaps` (d gap / d theta),
+and the gradient of `_energy.potential` (Algorithm 2's first contact is closed-form, no derivative:
 `tests/test_quasistatic_geometry.py`).
 
 The terrain is smooth (a tilted plane plus a gentle sinusoid), so the triangulated surface is
@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tracktrav.quasistatic import _support
+from tracktrav.quasistatic import _energy, _gaps, _kinematics
 from tracktrav.quasistatic._kernel import new_workspace
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.model import RobotModel
@@ -67,7 +67,7 @@ def setup(robot, theta_tail, grid, yaw=0.4, x=0.13, y=-0.21, z=0.35, roll=0.06, 
 
 def at(theta, a, frame, xyy):
     x, y, yaw = xyy
-    call(_support.set_frame, theta=theta, x=x, y=y, yaw=yaw, coupling=a.coupling, frame=frame)
+    call(_kinematics.set_frame, theta=theta, x=x, y=y, yaw=yaw, coupling=a.coupling, frame=frame)
 
 
 def at_steps(theta, k, a, frame, xyy, evaluate):
@@ -97,10 +97,10 @@ def sample_gaps_all(a, ws, frame, grid, want, tau=np.inf):
     b = np.zeros(P)
     row_id = np.full(P, -1, np.int64)
     idx = np.zeros(1, np.int64)
-    low = call(_support.sample_gaps, robot=a, grid=grid, frame=frame, idx=idx, count=-1, gaps=gaps, slopes=slopes)
+    low = call(_gaps.sample_gaps, robot=a, grid=grid, frame=frame, idx=idx, count=-1, gaps=gaps, slopes=slopes)
     m = 0
     if want:
-        m = call(_support.sample_rows, robot=a, frame=frame, idx=idx, count=-1, gaps=gaps, slopes=slopes, tau=tau,
+        m = call(_gaps.sample_rows, robot=a, frame=frame, idx=idx, count=-1, gaps=gaps, slopes=slopes, tau=tau,
                  A=A, b=b, row_id=row_id)
     return low, m, gaps, A, b, row_id
 
@@ -133,7 +133,7 @@ def vertices_under(a, ws, frame, grid, theta, xyy):
     """Terrain vertices gathered for the primitives at a pose just above the ground (a few cm)."""
     at(theta, a, frame, xyy)
     vbuf = np.zeros((4096, 4))
-    nv = call(_support.gather_vertices, robot=a, grid=grid, R=ws.R, T=ws.T, radius=a.base_radius, vbuf=vbuf)
+    nv = call(_gaps.gather_vertices, robot=a, grid=grid, R=ws.R, T=ws.T, radius=a.base_radius, vbuf=vbuf)
     assert 0 < nv < len(vbuf)
     return vbuf[:nv].copy()
 
@@ -144,7 +144,7 @@ def vertex_gaps_all(a, frame, vbuf, want_rows=True, tau=np.inf):
     A = np.zeros((K + 1, a.coupling.shape[1] + 3))
     b = np.zeros(K + 1)
     row_id = np.full(K + 1, -1, np.int64)
-    m, shift = call(_support.vertex_gaps, robot=a, frame=frame, vbuf=vbuf, idx=np.zeros(1, np.int64), count=-1,
+    m, shift = call(_gaps.vertex_gaps, robot=a, frame=frame, vbuf=vbuf, idx=np.zeros(1, np.int64), count=-1,
                     A=A, b=b, vgaps=vgaps, tau=tau, row_id=row_id, id_base=0)
     return m, shift, vgaps, A, b, row_id
 
@@ -187,7 +187,7 @@ def test_potential_gradient_matches_finite_differences(name, smooth_grid):
 
     def U(t, g):
         at(t, a, frame, xyy)
-        return call(_support.potential, robot=a, theta=t, R=ws.R, dRr=ws.dRr, dRp=ws.dRp, cq=ws.cq, sq=ws.sq,
+        return call(_energy.potential, robot=a, theta=t, R=ws.R, dRr=ws.dRr, dRp=ws.dRp, cq=ws.cq, sq=ws.sq,
                     grad=g, pb=np.zeros(3))
 
     U(theta, grad)
@@ -200,7 +200,7 @@ def test_potential_gradient_matches_finite_differences(name, smooth_grid):
         fd[k] = (U(tp, scratch) - U(tm, scratch)) / (2 * H)
     np.testing.assert_allclose(grad, fd, rtol=1e-6, atol=1e-6)
     # dU/dz is the whole robot's weight
-    assert grad[0] == pytest.approx(a.mass.sum() * _support.GRAVITY, rel=1e-12)
+    assert grad[0] == pytest.approx(a.mass.sum() * _energy.GRAVITY, rel=1e-12)
 
 
 def test_potential_value_is_the_weight_times_the_com_height(smooth_grid):
@@ -211,7 +211,7 @@ def test_potential_value_is_the_weight_times_the_com_height(smooth_grid):
     robot = ROBOTS["talos_free_bogies"]
     a, ws, frame, theta, (x, y, yaw) = setup(robot, [0.15, -0.05], smooth_grid, roll=0.2, pitch=-0.3)
     at(theta, a, frame, (x, y, yaw))
-    U = call(_support.potential, robot=a, theta=theta, R=ws.R, dRr=ws.dRr, dRp=ws.dRp, cq=ws.cq, sq=ws.sq,
+    U = call(_energy.potential, robot=a, theta=theta, R=ws.R, dRr=ws.dRr, dRp=ws.dRp, cq=ws.cq, sq=ws.sq,
              grad=np.zeros(len(theta)), pb=np.zeros(3))
     q = a.coupling @ theta[3:]
     poses = body_poses(robot, q)
@@ -228,6 +228,6 @@ def test_potential_value_is_the_weight_times_the_com_height(smooth_grid):
     for f in robot.flippers:
         Rb, pb = poses[f.name]
         z += f.mass * (R @ (Rb @ np.array([f.length / 2, 0.0, 0.0]) + pb))[2]
-    expected = _support.GRAVITY * (z + robot.total_mass * theta[0])
+    expected = _energy.GRAVITY * (z + robot.total_mass * theta[0])
     expected += sum(0.5 * t.bogie.stiffness * qb ** 2 for t, qb in zip(robot.bogie_tracks, q))
     assert U == pytest.approx(expected, rel=1e-12, abs=1e-9)

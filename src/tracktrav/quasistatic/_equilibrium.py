@@ -39,7 +39,9 @@ import math
 import numba
 import numpy as np
 
-from ._support import GRAVITY, potential, to_base
+from ._energy import GRAVITY, potential
+from ._gaps import primitive_gap
+from ._kinematics import to_base
 
 #: a sample or terrain vertex carries force only this near (m) to the robot's surface: the solve
 #: leaves its support at gap ~1e-8 m, and a wider gap (the solver's 1 mm contact gap) would let a
@@ -116,8 +118,7 @@ def _vertex_contact(robot, ws, lp, nc, kv, merge):
     v = ws.vbuf[kv]
     q = int(v[3])
     root = robot.prim_root[q]
-    kind = robot.prim_kind[q]
-    centers, halves, piv = robot.prim_center, robot.prim_half, robot.bogie_pivot
+    piv = robot.bogie_pivot
     dx, dy, dz = v[0] - T[0], v[1] - T[1], v[2] - T[2]
     w0 = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
     w2 = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
@@ -127,22 +128,11 @@ def _vertex_contact(robot, ws, lp, nc, kv, merge):
         c, s = cq[root], sq[root]
         a0, a2 = w0 - piv[root, 0], w2 - piv[root, 2]
         u0, u2 = c * a0 - s * a2, s * a0 + c * a2
-    if kind == 0:
-        g0, g2 = 0.0, -1.0
-    elif kind == 2:
-        gap, g0, g2 = -math.inf, 0.0, 0.0
-        for e in range(robot.prim_eidx[q], robot.prim_eidx[q + 1]):
-            g_e = robot.prim_edges[e, 0] * u0 + robot.prim_edges[e, 1] * u2 - robot.prim_edges[e, 2]
-            if g_e > gap:
-                gap, g0, g2 = g_e, robot.prim_edges[e, 0], robot.prim_edges[e, 1]
-    else:
-        ex = u0 - centers[q, 0]
-        ex = ex - halves[q, 0] if ex > halves[q, 0] else (ex + halves[q, 0] if ex < -halves[q, 0] else 0.0)
-        ez = u2 - centers[q, 2]
-        rho = math.sqrt(ex * ex + ez * ez)
-        if rho < 1e-9:
-            return nc
-        g0, g2 = ex / rho, ez / rho
+    eidx = robot.prim_eidx
+    gap, g0, g2 = primitive_gap(robot.prim_kind[q], robot.prim_center[q], robot.prim_half[q], robot.prim_edges,
+                                eidx[q], eidx[q + 1], u0, u2)
+    if gap != gap:  # on a track's axle: no direction
+        return nc
     b0, b2 = -(c * g0 + s * g2), -(-s * g0 + c * g2)  # minus the gradient, root frame -> base frame
     return _push(lp, nc, v[0], v[1], v[2], R[0, 0] * b0 + R[0, 2] * b2, R[1, 0] * b0 + R[1, 2] * b2,
                  R[2, 0] * b0 + R[2, 2] * b2, root, merge)

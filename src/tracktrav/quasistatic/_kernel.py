@@ -27,7 +27,9 @@ from ..costs.surface_distance import directed_hausdorff_surface
 from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, grid_height
 from ._equilibrium import equilibrium, new_lp
 from ._flippers import CONTACT, first_contact, flipper_frame
-from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, start_pose, support_solve, to_base
+from ._kinematics import to_base
+from ._start import start_pose
+from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, support_solve
 
 #: a sample, vertex or hull corner within this gap (m) of the terrain at the end is a contact.
 CONTACT_GAP = 1e-3
