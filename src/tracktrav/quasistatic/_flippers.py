@@ -229,11 +229,12 @@ _Q0, _Q1, _Q2, _P0, _P2, _PSI, _RHO, _SIDE, _OK = range(9)
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, ca, sa, half_w, B, r):
+def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, start, B, r):
     """Row i's vertices j_lo..j_hi (raised by GRAZE) into B[r] (at j - jb): hinge frame q, the same
     turned to the start angle (p, its polar angle psi and radius), the side of the width's slab
     (-1, 0 inside, 1) and whether it is known (1.0) or not (0.0). Indexed in place: a row view
-    per vertex costs a reference count."""
+    per vertex costs a reference count. ``start`` = (cos, sin) of the start angle and the half width."""
+    ca, sa, half_w = start
     heights, r0, c0 = grid.heights, grid.row0, grid.col0
     for c in range(B.shape[1]):
         B[r, c, _OK] = 0.0
@@ -258,10 +259,12 @@ def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, ca, sa, half_w, B, r):
 
 
 @numba.njit(cache=True, nogil=True)
-def _row_range(grid, i, fx, rc, cf, la, lb, band, forward, ka, kb, back):
+def _row_range(grid, i, fx, rc, cf, band_cut, back_cut):
     """Columns (j_lo, j_hi) of row i that `first_contact` visits: within rc cells of the pivot
     (horizontally), in the band |la dx + lb dy| <= band and, if ``forward``, ka dx + kb dy >= -back
-    (m)."""
+    (m); ``band_cut`` = (la, lb, band), ``back_cut`` = (forward, ka, kb, back)."""
+    la, lb, band = band_cut
+    forward, ka, kb, back = back_cut
     dy = grid.origin_y + i * grid.resolution - cf[1]
     di = dy * grid.inv_res
     if di * di >= rc * rc:
@@ -287,7 +290,7 @@ def _row_range(grid, i, fx, rc, cf, la, lb, band, forward, ka, kb, back):
 
 
 @numba.njit(cache=True, nogil=True)
-def _reachable(B, ra, ca, rb, cb, rc, cc, n, z_max, r_max, span):
+def _reachable(B, feature, n, z_max, r_max, span):
     """Whether the hull, turning by at most ``span`` from the start, can reach the feature with the
     vertices B[ra, ca], B[rb, cb] (and B[rc, cc] if n == 3) (rows of `_fill_row`): a conservative
     test on their polar angles and radii.
@@ -296,8 +299,9 @@ def _reachable(B, ra, ca, rb, cb, rc, cc, n, z_max, r_max, span):
     rho) <= pi z_max / (2 rho) of the flipper's axis, so a fixed point there is reached within the
     turn only if its angle at the start lies in [-beta - span, beta]. The feature's points lie
     within its vertices' angular range and no nearer the hinge than rho_min cos(range / 2) (bounded
-    below by 1 - range^2 / 8).
+    below by 1 - range^2 / 8). ``feature`` = (ra, ca, rb, cb, rc, cc).
     """
+    ra, ca, rb, cb, rc, cc = feature
     lo, hi = B[ra, ca, _PSI], B[ra, ca, _PSI]
     r = B[ra, ca, _RHO]
     if n >= 2:
@@ -415,9 +419,9 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
                     rows_buf[r, c, _OK] = 0.0
                 lo_c[r], hi_c[r] = 1, 0
                 continue
-            j_lo, j_hi = _row_range(grid, ii, fx, rc, cf, la, lb, band, forward, ka, kb, back)
+            j_lo, j_hi = _row_range(grid, ii, fx, rc, cf, (la, lb, band), (forward, ka, kb, back))
             lo_c[r], hi_c[r] = max(jb, j_lo), min(je, j_hi)
-            _fill_row(grid, ii, lo_c[r], hi_c[r], jb, Af, cf, ca, sa, half_w, rows_buf, r)
+            _fill_row(grid, ii, lo_c[r], hi_c[r], jb, Af, cf, (ca, sa, half_w), rows_buf, r)
         B = rows_buf
         for j in range(lo_c[cur], hi_c[cur] + 1):
             c0 = j - jb
@@ -429,7 +433,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
                 if rho2 <= r_in2 or _inside(chain, B[cur, c0, _P0], B[cur, c0, _P2]):
                     vertex[0], vertex[1], vertex[2] = _to_world(Af, cf, B[cur, c0, _Q0], B[cur, c0, _Q1], B[cur, c0, _Q2])
                     return a0, CONTACT, True
-                if _reachable(B, cur, c0, cur, c0, cur, c0, 1, z_max, r_max, span):
+                if _reachable(B, (cur, c0, cur, c0, cur, c0), 1, z_max, r_max, span):
                     t = _point_vs_profile(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], rho2, span, cos_span)
                     if a0 + t < best:
                         best = a0 + t
@@ -441,7 +445,7 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
                 c_e = c0 if e == 1 else c0 + 1
                 if B[r_e, c_e, _OK] == 0.0 or (B[cur, c0, _SIDE] == B[r_e, c_e, _SIDE] and B[cur, c0, _SIDE] != 0.0):
                     continue  # unknown, or beside the width's slab
-                if not _reachable(B, cur, c0, r_e, c_e, r_e, c_e, 2, z_max, r_max, span):
+                if not _reachable(B, (cur, c0, r_e, c_e, r_e, c_e), 2, z_max, r_max, span):
                     continue
                 # (ii) crossings of the side planes against the profile's boundary
                 for face in range(2):
@@ -470,8 +474,8 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
                     u_lo, u_hi = max(u_lo, min(ua, ub)), min(u_hi, max(ua, ub))
                 if u_lo > u_hi:
                     continue
-                t, u = _segment_vs_corners(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], B[r_e, c_e, _P0],
-                                           B[r_e, c_e, _P2], u_lo, u_hi, span, cos_span)
+                t, u = _segment_vs_corners(chain, reach, B[cur, c0, _P0], B[cur, c0, _P2], B[r_e, c_e, _P0],
+                                           B[r_e, c_e, _P2], u_lo, u_hi, span)
                 if a0 + t < best:
                     best = a0 + t
                     span, cos_span = best - a0, math.cos(best - a0)
@@ -492,9 +496,9 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
                     s = -half_w if face == 0 else half_w
                     if s < lo_side or s > hi_side:
                         continue
-                    if not _reachable(B, cur, c0, rb, cb, rcc, ccc, 3, z_max, r_max, span):
+                    if not _reachable(B, (cur, c0, rb, cb, rcc, ccc), 3, z_max, r_max, span):
                         break
-                    t, w0, w1, w2 = _triangle_section(chain, at, reach, B, cur, c0, rb, cb, rcc, ccc, s, span, cos_span)
+                    t, w0, w1, w2 = _triangle_section(chain, reach, B, (cur, c0, rb, cb, rcc, ccc), s, span)
                     if a0 + t < best:
                         best = a0 + t
                         span, cos_span = best - a0, math.cos(best - a0)
@@ -557,7 +561,7 @@ def _point_vs_profile(chain, radius, radius2, x, z, rho2, span, cos_span):
 
 
 @numba.njit(cache=True, nogil=True)
-def _segment_vs_corners(chain, radius, radius2, ax, az, bx, bz, u_lo, u_hi, span, cos_span):
+def _segment_vs_corners(chain, radius2, ax, az, bx, bz, u_lo, u_hi, span):
     """(turn rad, u): the first turn (inf if none below span) after which a profile corner (a hull
     vertex in a side plane, or an extrusion edge) reaches a point a + u (b - a), u in [u_lo, u_hi],
     of a fixed segment (flipper frame at the start angle, x-z)."""
@@ -596,10 +600,11 @@ def _segment_vs_corners(chain, radius, radius2, ax, az, bx, bz, u_lo, u_hi, span
 
 
 @numba.njit(cache=True, nogil=True)
-def _triangle_section(chain, radius, radius2, B, ra, ca, rb, cb, rc, cc, s, span, cos_span):
+def _triangle_section(chain, radius2, B, feature, s, span):
     """(iv): the triangle of the vertices B[ra, ca], B[rb, cb], B[rc, cc] (rows of `_fill_row`) cut
     by the side plane y = s, against the hull's corners turning in that plane. Returns (turn rad,
-    inf if none below span; the touching point in the hinge frame)."""
+    inf if none below span; the touching point in the hinge frame). ``feature`` = (ra, ca, rb, cb, rc, cc)."""
+    ra, ca, rb, cb, rc, cc = feature
     n_cut = 0
     ax = az = bx = bz = 0.0
     w0a = w2a = w0b = w2b = 0.0
@@ -621,7 +626,7 @@ def _triangle_section(chain, radius, radius2, B, ra, ca, rb, cb, rc, cc, s, span
         n_cut += 1
     if n_cut < 2:
         return math.inf, 0.0, 0.0, 0.0
-    t, u = _segment_vs_corners(chain, radius, radius2, ax, az, bx, bz, 0.0, 1.0, span, cos_span)
+    t, u = _segment_vs_corners(chain, radius2, ax, az, bx, bz, 0.0, 1.0, span)
     if t == math.inf:
         return math.inf, 0.0, 0.0, 0.0
     return t, w0a + u * (w0b - w0a), s, w2a + u * (w2b - w2a)
