@@ -29,7 +29,7 @@ from tracktrav.quasistatic import _kinematics, _start
 from tracktrav.quasistatic import _support as S
 from tracktrav.quasistatic import solver
 from tracktrav.quasistatic._equilibrium import EDGES, equilibrium, held_by, start_com, support_contacts
-from tracktrav.quasistatic._flippers import first_contact, flipper_frame
+from tracktrav.geometry.flippers import first_contact, flipper_frame
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.model import RobotModel
 from tracktrav.terrain import generators as gen

@@ -4,7 +4,7 @@ For random states on 5 and 10 cm rough ground, 10, 20 and 30 cm steps, stairs an
 stepfield tiling (random positions near the edges, random yaws), the quasi-static rest is placed
 in the physics scene (the same patch, the robot at its pose). The oracle sweeps each flipper from
 its start angle in 1e-3 rad steps with MuJoCo's collision of the same hull against the height
-field raised by the grazing rule's GRAZE (`tracktrav.quasistatic._flippers`): its first contact
+field raised by the grazing rule's GRAZE (`tracktrav.geometry.flippers`): its first contact
 is the first step that penetrates (more than MuJoCo's own precision), or the limit. Against it:
 
 - the quasi-static Algorithm 2 (`stable_state`'s flipper angles);
@@ -43,7 +43,7 @@ from tracktrav.physics.flippers import flipper_contacts
 from tracktrav.physics.scene import extract_patch, get_scene
 from tracktrav.physics.settle import reset_robot
 from tracktrav.quasistatic import stable_states
-from tracktrav.quasistatic._flippers import GRAZE
+from tracktrav.geometry.flippers import GRAZE
 from tracktrav.robot.model import RobotModel
 from tracktrav.terrain import generators as gen
 from tracktrav.transforms import matrix_from_rpy

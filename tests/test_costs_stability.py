@@ -11,7 +11,8 @@ from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from tracktrav.costs import StabilityResult, angle_stability, support_polygon, tipover_angles
-from tracktrav.costs.stability import angle_stability_kernel, support_polygon_kernel
+from tracktrav.costs.stability import angle_stability_kernel
+from tracktrav.geometry.hull import support_polygon_kernel
 from tracktrav.errors import InputError
 from tracktrav.transforms import rot_x
 

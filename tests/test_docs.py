@@ -95,7 +95,7 @@ ARCHITECTURE = ROOT / "docs" / "architecture.md"
 PACKAGE = ROOT / "src" / "tracktrav"
 #: imports against the layer order that docs/architecture.md lists under "Where the code departs from
 #: the layer plan" (importer file, imported layer); a new one is a change of the architecture.
-KNOWN_DEPARTURES = {("robot/compiled.py", "costs"), ("_checks.py", "terrain"), ("_checks.py", "robot")}
+KNOWN_DEPARTURES = {("_checks.py", "terrain"), ("_checks.py", "robot")}
 
 
 def _layer_order() -> dict[str, int]:

@@ -32,7 +32,7 @@ from tracktrav.physics.scene import extract_patch, get_scene
 from tracktrav.physics.settle import reset_robot
 from tracktrav.quasistatic import _kernel as K
 from tracktrav.quasistatic import stable_state, stable_states
-from tracktrav.quasistatic._flippers import CONTACT, GRAZE, first_contact
+from tracktrav.geometry.flippers import CONTACT, GRAZE, first_contact
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.geometry import body_poses, collision_primitives, flipper_hull_vertices
 from tracktrav.robot.model import RobotModel
@@ -113,7 +113,7 @@ FLIPPER_CASES = [
 def flipper_failures(terrain, robot, states, options) -> tuple[list[str], int]:
     """MuJoCo's verdicts on the quasi-static flipper angles: (failures, flippers in contact).
 
-    The grazing rule (`tracktrav.quasistatic._flippers`): a flipper is in contact where its hull
+    The grazing rule (`tracktrav.geometry.flippers`): a flipper is in contact where its hull
     comes within GRAZE of the surface vertically, i.e. touches the surface raised by GRAZE, and
     the solver's angle is that first touch exactly. So against MuJoCo's collision of the same hull
     on the height field raised by GRAZE, from the start angle in SWEEP_STEP steps to the final

@@ -14,7 +14,7 @@ from tracktrav.errors import InputError
 from tracktrav.options import AssessOptions
 from tracktrav.pipeline import assess, assess_many
 from tracktrav.quasistatic import stable_state, stable_states
-from tracktrav.quasistatic._flippers import GRAZE
+from tracktrav.geometry.flippers import GRAZE
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.geometry import body_poses
 from tracktrav.robot.model import RobotModel

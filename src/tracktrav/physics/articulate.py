@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
-from ..quasistatic._flippers import GRAZE
+from ..geometry.flippers import GRAZE
 from .flippers import flipper_contacts
 from .scene import PatchFrame, Scene
 

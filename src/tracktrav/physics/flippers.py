@@ -4,7 +4,7 @@ where Algorithm 1 left them, from the compiled robot and the DEM's surface (no M
 With the chassis fixed, lowering a flipper until it touches the terrain is pure geometry: the
 flipper's hull (the same vertices MuJoCo collides) turns about its hinge until it meets the DEM's
 triangulated surface (the same triangles MuJoCo's height field has). The quasi-static solver's
-exact first-contact kernel (`tracktrav.quasistatic._flippers.first_contact`, with its grazing
+exact first-contact kernels (`tracktrav.geometry.flippers.first_contacts`, with its grazing
 rule: in contact within `GRAZE` of the surface, vertically) answers it; this module only feeds it
 the pose the physics settle ended with.
 """
@@ -13,67 +13,12 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from ..quasistatic._flippers import AT_LIMIT, CONTACT, first_contact, flipper_frame
+from ..geometry.flippers import first_contacts
 from ..robot.compiled import compile_robot
 from ..robot.model import RobotModel
 from ..terrain.surface import FOOTPRINT_OK, footprint_code, grid_of
-
-
-@numba.njit(cache=True, nogil=True)
-def first_contacts(robot, grid, R, T, bogie_angles, slope, tol, overshoot, out_angle, out_flag):
-    """Algorithm 2 for every flipper, the chassis and bogies held.
-
-    Each flipper's exact first contact (`first_contact`), reported ``overshoot`` past it (with a
-    tolerance) or at the first of the paper's increments at or past it (without), never past the
-    limit. The kernel is exact, so the hull is free of the grazing rule's surface at every angle
-    before the contact.
-
-    Parameters
-    ----------
-    robot : RobotArrays; grid : TerrainGrid (world frame).
-    R : ndarray (3, 3), T : ndarray (3,): the base frame in the world (base2world), m.
-    bogie_angles : ndarray (nb,), rad, in `RobotModel.bogie_tracks` order.
-    slope : bound of the surface's slope |grad h| within the robot's reach (`footprint_code`).
-    tol : rad, the tolerance; <= 0 for the paper's plain increments.
-    overshoot : rad (< tol) past the exact contact, so that a collision test sees the touch.
-    out_angle : ndarray (nf,), rad; out_flag : ndarray (nf,) int8: CONTACT 1 / AT_LIMIT 2.
-
-    Returns
-    -------
-    bool: False when a flipper's hull left the known terrain (the angles are then unusable).
-    """
-    nb = bogie_angles.shape[0]
-    cq = np.ones(max(nb, 1))
-    sq = np.zeros(max(nb, 1))
-    for b in range(nb):
-        cq[b] = math.cos(bogie_angles[b])
-        sq[b] = math.sin(bogie_angles[b])
-    nf = robot.flip_start.shape[0]
-    n_chain = 1
-    for k in range(nf):
-        n_chain = max(n_chain, robot.flip_cidx[k + 1] - robot.flip_cidx[k])
-    Af, cf, vertex = np.empty((3, 3)), np.empty(3), np.empty(3)
-    at, reach = np.empty(n_chain), np.empty(n_chain)
-    for k in range(nf):
-        flipper_frame(robot, k, R, T, cq, sq, Af, cf)
-        alpha, flag, _ = first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach)
-        if alpha != alpha:
-            return False
-        a0, inc, a_hi = robot.flip_start[k], robot.flip_inc[k], robot.flip_hi[k]
-        if flag == CONTACT and alpha > a0:
-            if tol > 0.0:
-                alpha = min(alpha + overshoot, a_hi)
-            else:  # the first increment at or past the contact, then the limit
-                alpha = min(a0 + math.ceil((alpha - a0) / inc - 1e-9) * inc, a_hi)
-        elif flag == AT_LIMIT:
-            alpha = a_hi
-        out_angle[k] = alpha
-        out_flag[k] = flag
-    return True
-
 
 _ROBOTS: dict = {}
 

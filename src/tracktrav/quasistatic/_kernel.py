@@ -4,7 +4,7 @@
 
 1. footprint check (`tracktrav.terrain.surface.footprint_code`, the rule both methods share);
 2. support solve of the chassis and bogies (`_support.support_solve`), then `lift_out`;
-3. Algorithm 2 per flipper (`_flippers.first_contact`);
+3. Algorithm 2 per flipper (`geometry.flippers.first_contact`);
 4. centre of mass, contacts and support polygon (`_contacts_and_com`);
 5. costs G, O, A with the costs layer's kernels;
 6. equilibrium: can the contacts hold the rest without the pin, with friction (`_equilibrium`)?
@@ -24,9 +24,9 @@ import numpy as np
 from ..costs.orientation import orientation_cost_kernel
 from ..costs.stability import angle_stability_kernel
 from ..costs.surface_distance import directed_hausdorff_surface
+from ..geometry.flippers import CONTACT, first_contact, flipper_frame
 from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, grid_height
 from ._equilibrium import equilibrium, new_lp
-from ._flippers import CONTACT, first_contact, flipper_frame
 from ._kinematics import to_base
 from ._start import start_pose
 from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, support_solve

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..costs.stability import support_polygon_kernel
+from ..geometry.hull import support_polygon_kernel
 from .geometry import body_origin, flipper_hull_vertices, track_body, underside_samples
 from .model import RobotModel
 
