@@ -36,9 +36,12 @@ def robot_digest(robot) -> str:
 
 
 def terrain_digest(terrain) -> str:
-    """A digest of a terrain's heights (NaN included), resolution and origin."""
+    """A digest of a terrain's heights (NaN included), resolution and origin (and frame, for a window)."""
     h = hashlib.sha256(np.ascontiguousarray(terrain.heights, dtype="<f8").tobytes())
     h.update(np.asarray([terrain.resolution, *terrain.origin], dtype="<f8").tobytes())
+    offset = tuple(getattr(terrain, "grid_offset", (0, 0)))
+    if offset != (0, 0):  # a window of a larger DEM: its lookups are in that DEM's frame
+        h.update(np.asarray([*terrain.grid_origin, *offset], dtype="<f8").tobytes())
     return h.hexdigest()[:16]
 
 
