@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
-from ..quasistatic import GRAZE
+from ..geometry.flippers import GRAZE
 from .flippers import flipper_contacts
 from .scene import PatchFrame, Scene
 

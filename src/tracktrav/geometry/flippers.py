@@ -40,7 +40,7 @@ import math
 import numba
 import numpy as np
 
-from ..terrain.surface import surface_height
+from ..terrain.surface import grid_height
 
 #: the grazing rule: a hull within this vertical distance (m) of the surface touches it.
 GRAZE = 1e-4
@@ -87,9 +87,9 @@ def segment_gap(grid, ax, ay, az, bx, by, bz):
     where, a + u (b - a); NaN gap where it leaves the known terrain. Along the segment the surface
     is linear between its crossings of the triangles' edges (the grid lines and the cells'
     diagonals), so the minimum is at an end or a crossing."""
-    heights, ox, oy, inv = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
-    ga = az - surface_height(heights, ox, oy, inv, ax, ay)
-    gb = bz - surface_height(heights, ox, oy, inv, bx, by)
+    ox, oy, inv = grid.origin_x, grid.origin_y, grid.inv_res
+    ga = az - grid_height(grid, ax, ay)
+    gb = bz - grid_height(grid, bx, by)
     if ga != ga or gb != gb:
         return math.nan, 0.0
     gmin, umin = (ga, 0.0) if ga <= gb else (gb, 1.0)
@@ -108,7 +108,7 @@ def segment_gap(grid, ax, ay, az, bx, by, bz):
             t = (c - u0) / (u1 - u0)
             if 0.0 < t < 1.0:
                 x, y = ax + t * (bx - ax), ay + t * (by - ay)
-                g = az + t * (bz - az) - surface_height(heights, ox, oy, inv, x, y)
+                g = az + t * (bz - az) - grid_height(grid, x, y)
                 if g != g:
                     return math.nan, 0.0
                 if g < gmin:
@@ -159,7 +159,6 @@ def _start_overlap(grid, chain, n_chain, half_w, a0, Af, cf, slope, world, witne
     ``world`` : scratch (>= 4 n_chain, 4): the corners in the world and their gaps. ``witness``
     (3,) out: on overlap, the surface's point (world, m) under the hull point found within GRAZE.
     """
-    heights, ox, oy, inv = grid.heights, grid.origin_x, grid.origin_y, grid.inv_res
     ca, sa = math.cos(a0), math.sin(a0)
     n = 2 * n_chain - 2  # the profile's corners: the chain, then its mirror image without its ends
     longest = 0.0
@@ -174,7 +173,7 @@ def _start_overlap(grid, chain, n_chain, half_w, a0, Af, cf, slope, world, witne
             c = 2 * i + face
             for r in range(3):
                 world[c, r] = cf[r] + Af[r, 0] * u0 + Af[r, 1] * u1 + Af[r, 2] * u2
-            h = surface_height(heights, ox, oy, inv, world[c, 0], world[c, 1])
+            h = grid_height(grid, world[c, 0], world[c, 1])
             g = world[c, 2] - GRAZE - h
             if g != g:
                 return -1
@@ -197,7 +196,7 @@ def _start_overlap(grid, chain, n_chain, half_w, a0, Af, cf, slope, world, witne
             if g <= 0.0:
                 x = world[a, 0] + u * (world[b, 0] - world[a, 0])
                 y = world[a, 1] + u * (world[b, 1] - world[a, 1])
-                witness[0], witness[1], witness[2] = x, y, surface_height(heights, ox, oy, inv, x, y)
+                witness[0], witness[1], witness[2] = x, y, grid_height(grid, x, y)
                 return 1
     return 0
 
@@ -230,17 +229,18 @@ _Q0, _Q1, _Q2, _P0, _P2, _PSI, _RHO, _SIDE, _OK = range(9)
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, ca, sa, half_w, B, r):
+def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, start, B, r):
     """Row i's vertices j_lo..j_hi (raised by GRAZE) into B[r] (at j - jb): hinge frame q, the same
     turned to the start angle (p, its polar angle psi and radius), the side of the width's slab
     (-1, 0 inside, 1) and whether it is known (1.0) or not (0.0). Indexed in place: a row view
-    per vertex costs a reference count."""
-    heights = grid.heights
+    per vertex costs a reference count. ``start`` = (cos, sin) of the start angle and the half width."""
+    ca, sa, half_w = start
+    heights, r0, c0 = grid.heights, grid.row0, grid.col0
     for c in range(B.shape[1]):
         B[r, c, _OK] = 0.0
-    dy = grid.origin_y + i * grid.resolution - cf[1]
+    dy = grid.origin_y + i * grid.resolution - cf[1]  # i, j count in the grid's frame (`TerrainGrid`)
     for j in range(j_lo, j_hi + 1):
-        h = heights[i, j]
+        h = heights[i - r0, j - c0]
         if h != h:
             continue
         dx = grid.origin_x + j * grid.resolution - cf[0]
@@ -259,10 +259,12 @@ def _fill_row(grid, i, j_lo, j_hi, jb, Af, cf, ca, sa, half_w, B, r):
 
 
 @numba.njit(cache=True, nogil=True)
-def _row_range(grid, i, fx, rc, cf, la, lb, band, forward, ka, kb, back):
+def _row_range(grid, i, fx, rc, cf, band_cut, back_cut):
     """Columns (j_lo, j_hi) of row i that `first_contact` visits: within rc cells of the pivot
     (horizontally), in the band |la dx + lb dy| <= band and, if ``forward``, ka dx + kb dy >= -back
-    (m)."""
+    (m); ``band_cut`` = (la, lb, band), ``back_cut`` = (forward, ka, kb, back)."""
+    la, lb, band = band_cut
+    forward, ka, kb, back = back_cut
     dy = grid.origin_y + i * grid.resolution - cf[1]
     di = dy * grid.inv_res
     if di * di >= rc * rc:
@@ -288,7 +290,7 @@ def _row_range(grid, i, fx, rc, cf, la, lb, band, forward, ka, kb, back):
 
 
 @numba.njit(cache=True, nogil=True)
-def _reachable(B, ra, ca, rb, cb, rc, cc, n, z_max, r_max, span):
+def _reachable(B, feature, n, z_max, r_max, span):
     """Whether the hull, turning by at most ``span`` from the start, can reach the feature with the
     vertices B[ra, ca], B[rb, cb] (and B[rc, cc] if n == 3) (rows of `_fill_row`): a conservative
     test on their polar angles and radii.
@@ -297,8 +299,9 @@ def _reachable(B, ra, ca, rb, cb, rc, cc, n, z_max, r_max, span):
     rho) <= pi z_max / (2 rho) of the flipper's axis, so a fixed point there is reached within the
     turn only if its angle at the start lies in [-beta - span, beta]. The feature's points lie
     within its vertices' angular range and no nearer the hinge than rho_min cos(range / 2) (bounded
-    below by 1 - range^2 / 8).
+    below by 1 - range^2 / 8). ``feature`` = (ra, ca, rb, cb, rc, cc).
     """
+    ra, ca, rb, cb, rc, cc = feature
     lo, hi = B[ra, ca, _PSI], B[ra, ca, _PSI]
     r = B[ra, ca, _RHO]
     if n >= 2:
@@ -365,7 +368,7 @@ def _cell_candidates(chain, at, reach, B, cur, nxt, c0, prof, found):
         rho2 = B[cur, c0, _RHO] * B[cur, c0, _RHO]
         if rho2 <= r_in2 or _inside(chain, B[cur, c0, _P0], B[cur, c0, _P2]):
             return True, best, span, cos_span, bq0, bq1, bq2  # overlapping at the start
-        if _reachable(B, cur, c0, cur, c0, cur, c0, 1, z_max, r_max, span):
+        if _reachable(B, (cur, c0, cur, c0, cur, c0), 1, z_max, r_max, span):
             t = _point_vs_profile(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], rho2, span, cos_span)
             if a0 + t < best:
                 best = a0 + t
@@ -377,7 +380,7 @@ def _cell_candidates(chain, at, reach, B, cur, nxt, c0, prof, found):
         c_e = c0 if e == 1 else c0 + 1
         if B[r_e, c_e, _OK] == 0.0 or (B[cur, c0, _SIDE] == B[r_e, c_e, _SIDE] and B[cur, c0, _SIDE] != 0.0):
             continue  # unknown, or beside the width's slab
-        if not _reachable(B, cur, c0, r_e, c_e, r_e, c_e, 2, z_max, r_max, span):
+        if not _reachable(B, (cur, c0, r_e, c_e, r_e, c_e), 2, z_max, r_max, span):
             continue
         # (ii) crossings of the side planes against the profile's boundary
         for face in range(2):
@@ -406,8 +409,8 @@ def _cell_candidates(chain, at, reach, B, cur, nxt, c0, prof, found):
             u_lo, u_hi = max(u_lo, min(ua, ub)), min(u_hi, max(ua, ub))
         if u_lo > u_hi:
             continue
-        t, u = _segment_vs_corners(chain, at, reach, B[cur, c0, _P0], B[cur, c0, _P2], B[r_e, c_e, _P0],
-                                   B[r_e, c_e, _P2], u_lo, u_hi, span, cos_span)
+        t, u = _segment_vs_corners(chain, reach, B[cur, c0, _P0], B[cur, c0, _P2], B[r_e, c_e, _P0],
+                                   B[r_e, c_e, _P2], u_lo, u_hi, span)
         if a0 + t < best:
             best = a0 + t
             span, cos_span = best - a0, math.cos(best - a0)
@@ -428,9 +431,9 @@ def _cell_candidates(chain, at, reach, B, cur, nxt, c0, prof, found):
             s = -half_w if face == 0 else half_w
             if s < lo_side or s > hi_side:
                 continue
-            if not _reachable(B, cur, c0, rb, cb, rcc, ccc, 3, z_max, r_max, span):
+            if not _reachable(B, (cur, c0, rb, cb, rcc, ccc), 3, z_max, r_max, span):
                 break
-            t, w0, w1, w2 = _triangle_section(chain, at, reach, B, cur, c0, rb, cb, rcc, ccc, s, span, cos_span)
+            t, w0, w1, w2 = _triangle_section(chain, reach, B, (cur, c0, rb, cb, rcc, ccc), s, span)
             if a0 + t < best:
                 best = a0 + t
                 span, cos_span = best - a0, math.cos(best - a0)
@@ -497,10 +500,12 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
     fx = (cf[0] - grid.origin_x) * grid.inv_res
     fy = (cf[1] - grid.origin_y) * grid.inv_res
     rc = (r_h + diag) * grid.inv_res
-    i0 = max(0, int(math.ceil(fy - rc)))
-    i1 = min(rows - 1, int(math.floor(fy + rc)))
-    jb = max(0, int(math.ceil(fx - rc)))
-    je = min(cols - 1, int(math.floor(fx + rc)))
+    # rows and columns in the grid's frame (`TerrainGrid`): the array holds [row0, row0 + rows) x ...
+    row0, col0 = grid.row0, grid.col0
+    i0 = max(row0, int(math.ceil(fy - rc)))
+    i1 = min(row0 + rows - 1, int(math.floor(fy + rc)))
+    jb = max(col0, int(math.ceil(fx - rc)))
+    je = min(col0 + cols - 1, int(math.floor(fx + rc)))
     if i1 < i0 or je < jb:
         return a_hi, AT_LIMIT, False
     rows_buf = np.empty((2, je - jb + 2, 9))  # rows i and i + 1 of the window (one spare column)
@@ -518,9 +523,9 @@ def first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach):
                     rows_buf[r, c, _OK] = 0.0
                 lo_c[r], hi_c[r] = 1, 0
                 continue
-            j_lo, j_hi = _row_range(grid, ii, fx, rc, cf, la, lb, band, forward, ka, kb, back)
+            j_lo, j_hi = _row_range(grid, ii, fx, rc, cf, (la, lb, band), (forward, ka, kb, back))
             lo_c[r], hi_c[r] = max(jb, j_lo), min(je, j_hi)
-            _fill_row(grid, ii, lo_c[r], hi_c[r], jb, Af, cf, ca, sa, half_w, rows_buf, r)
+            _fill_row(grid, ii, lo_c[r], hi_c[r], jb, Af, cf, (ca, sa, half_w), rows_buf, r)
         B = rows_buf
         for j in range(lo_c[cur], hi_c[cur] + 1):
             c0 = j - jb
@@ -589,7 +594,7 @@ def _point_vs_profile(chain, radius, radius2, x, z, rho2, span, cos_span):
 
 
 @numba.njit(cache=True, nogil=True)
-def _segment_vs_corners(chain, radius, radius2, ax, az, bx, bz, u_lo, u_hi, span, cos_span):
+def _segment_vs_corners(chain, radius2, ax, az, bx, bz, u_lo, u_hi, span):
     """(turn rad, u): the first turn (inf if none below span) after which a profile corner (a hull
     vertex in a side plane, or an extrusion edge) reaches a point a + u (b - a), u in [u_lo, u_hi],
     of a fixed segment (flipper frame at the start angle, x-z)."""
@@ -628,10 +633,11 @@ def _segment_vs_corners(chain, radius, radius2, ax, az, bx, bz, u_lo, u_hi, span
 
 
 @numba.njit(cache=True, nogil=True)
-def _triangle_section(chain, radius, radius2, B, ra, ca, rb, cb, rc, cc, s, span, cos_span):
+def _triangle_section(chain, radius2, B, feature, s, span):
     """(iv): the triangle of the vertices B[ra, ca], B[rb, cb], B[rc, cc] (rows of `_fill_row`) cut
     by the side plane y = s, against the hull's corners turning in that plane. Returns (turn rad,
-    inf if none below span; the touching point in the hinge frame)."""
+    inf if none below span; the touching point in the hinge frame). ``feature`` = (ra, ca, rb, cb, rc, cc)."""
+    ra, ca, rb, cb, rc, cc = feature
     n_cut = 0
     ax = az = bx = bz = 0.0
     w0a = w2a = w0b = w2b = 0.0
@@ -653,7 +659,60 @@ def _triangle_section(chain, radius, radius2, B, ra, ca, rb, cb, rc, cc, s, span
         n_cut += 1
     if n_cut < 2:
         return math.inf, 0.0, 0.0, 0.0
-    t, u = _segment_vs_corners(chain, radius, radius2, ax, az, bx, bz, 0.0, 1.0, span, cos_span)
+    t, u = _segment_vs_corners(chain, radius2, ax, az, bx, bz, 0.0, 1.0, span)
     if t == math.inf:
         return math.inf, 0.0, 0.0, 0.0
     return t, w0a + u * (w0b - w0a), s, w2a + u * (w2b - w2a)
+
+
+@numba.njit(cache=True, nogil=True)
+def first_contacts(robot, grid, R, T, bogie_angles, slope, tol, overshoot, out_angle, out_flag):
+    """Algorithm 2 for every flipper, the chassis and bogies held.
+
+    Each flipper's exact first contact (`first_contact`), reported ``overshoot`` past it (with a
+    tolerance) or at the first of the paper's increments at or past it (without), never past the
+    limit. The kernel is exact, so the hull is free of the grazing rule's surface at every angle
+    before the contact.
+
+    Parameters
+    ----------
+    robot : RobotArrays; grid : TerrainGrid (world frame).
+    R : ndarray (3, 3), T : ndarray (3,): the base frame in the world (base2world), m.
+    bogie_angles : ndarray (nb,), rad, in `RobotModel.bogie_tracks` order.
+    slope : bound of the surface's slope |grad h| within the robot's reach (`footprint_code`).
+    tol : rad, the tolerance; <= 0 for the paper's plain increments.
+    overshoot : rad (< tol) past the exact contact, so that a collision test sees the touch.
+    out_angle : ndarray (nf,), rad; out_flag : ndarray (nf,) int8: CONTACT 1 / AT_LIMIT 2.
+
+    Returns
+    -------
+    bool: False when a flipper's hull left the known terrain (the angles are then unusable).
+    """
+    nb = bogie_angles.shape[0]
+    cq = np.ones(max(nb, 1))
+    sq = np.zeros(max(nb, 1))
+    for b in range(nb):
+        cq[b] = math.cos(bogie_angles[b])
+        sq[b] = math.sin(bogie_angles[b])
+    nf = robot.flip_start.shape[0]
+    n_chain = 1
+    for k in range(nf):
+        n_chain = max(n_chain, robot.flip_cidx[k + 1] - robot.flip_cidx[k])
+    Af, cf, vertex = np.empty((3, 3)), np.empty(3), np.empty(3)
+    at, reach = np.empty(n_chain), np.empty(n_chain)
+    for k in range(nf):
+        flipper_frame(robot, k, R, T, cq, sq, Af, cf)
+        alpha, flag, _ = first_contact(robot, grid, k, slope, Af, cf, vertex, at, reach)
+        if alpha != alpha:
+            return False
+        a0, inc, a_hi = robot.flip_start[k], robot.flip_inc[k], robot.flip_hi[k]
+        if flag == CONTACT and alpha > a0:
+            if tol > 0.0:
+                alpha = min(alpha + overshoot, a_hi)
+            else:  # the first increment at or past the contact, then the limit
+                alpha = min(a0 + math.ceil((alpha - a0) / inc - 1e-9) * inc, a_hi)
+        elif flag == AT_LIMIT:
+            alpha = a_hi
+        out_angle[k] = alpha
+        out_flag[k] = flag
+    return True
