@@ -90,7 +90,7 @@ def stable_state(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: f
         bid = scene.body_ids[body]
         underside[rows] = points[rows] @ d.xmat[bid].reshape(3, 3).T + d.xpos[bid]
     stages = _stages(scene, patch, settled, art, options.timestep)
-    status, reason = _status(settled, roll, pitch, float(position[2]), terrain, off_patch)
+    status, reason = _status(settled, roll, pitch, float(position[2]), patch.terrain, off_patch)
     return StableState(
         x=float(position[0]), y=float(position[1]), z=float(position[2]), roll=roll, pitch=pitch, yaw=yaw_final,
         dx=float(position[0] - x), dy=float(position[1] - y), dyaw=float(wrap_angle(yaw_final - yaw)),
@@ -122,14 +122,16 @@ def _quasistatic_start(terrain, robot, x, y, yaw, options, patch):
 FALL_DEPTH = 0.3
 
 
-def _status(settled, roll: float, pitch: float, z: float, terrain: Terrain, off_patch: str) -> tuple[Status, str]:
-    """(status, reason) of a physics settle (`tracktrav.status.Status`)."""
+def _status(settled, roll: float, pitch: float, z: float, ground: Terrain, off_patch: str) -> tuple[Status, str]:
+    """(status, reason) of a physics settle (`tracktrav.status.Status`). ``ground`` is the simulated
+    patch: below its lowest known cell the robot has fallen off what was simulated (and a window of a
+    DEM cuts the same patch as the whole DEM, so a tiled map gets the same status)."""
     if off_patch:
         return Status.LEFT_TERRAIN, f"left the terrain: {off_patch}"
     if max(abs(roll), abs(pitch)) > TIP_ANGLE:
         return Status.TIPPED_OVER, (f"tipped over: roll {np.degrees(roll):.1f} deg, pitch {np.degrees(pitch):.1f} deg "
                                f"(limit {np.degrees(TIP_ANGLE):.0f} deg)")
-    if z < float(np.nanmin(terrain.heights)) - FALL_DEPTH:
+    if z < float(np.nanmin(ground.heights)) - FALL_DEPTH:
         return Status.LEFT_TERRAIN, f"left the terrain: the base fell to z = {z:.2f} m, below the known ground"
     if not settled.converged:
         return Status.NOT_CONVERGED, f"not converged: still moving after {settled.steps} steps (the cap)"
