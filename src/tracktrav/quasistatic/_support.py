@@ -117,6 +117,68 @@ def _step_size(scale, rho_b, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
+def _touch_down(robot, grid, x, y, yaw, ws, frame, theta):
+    """Lower the start theta (its z ignored) until it touches: by the samples, then by the DEM's
+    vertices gathered under it; fill the near lists. Returns the vertices gathered, -1 when a sample
+    is off the known terrain."""
+    n_pts = robot.pts.shape[0]
+    theta[0] = 0.0
+    set_frame(theta, x, y, yaw, robot.coupling, frame)
+    shift = _evaluate(robot, grid, ws, frame, np.int64(0), np.bool_(False), np.bool_(False))
+    if shift != shift:
+        return -1
+    theta[0] -= shift
+    ws.T[2] = theta[0]
+    for i in range(n_pts):
+        ws.gaps[i] -= shift
+    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
+    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
+                            np.int64(0))
+    shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
+    theta[0] -= shift
+    _collect_near(n_pts, ws, nv, shift)
+    _lower_near(ws, shift)
+    return nv
+
+
+@numba.njit(cache=True, nogil=True)
+def _linearise(robot, ws, frame, theta, nv):
+    """The QP's rows at theta (ws.A, ws.b, ws.row_id): the near samples' and vertices' linearised
+    gaps, then the bogie limits. Returns their count."""
+    A, b, row_id = ws.A, ws.b, ws.row_id
+    n = theta.shape[0]
+    n_pts = robot.pts.shape[0]
+    n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
+    n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
+                         row_id[n_s:], n_pts)
+    m = n_s + n_v
+    for k in range(n - 3):
+        for sign in (1.0, -1.0):
+            for a in range(n):
+                A[m, a] = 0.0
+            A[m, 3 + k] = sign
+            b[m] = robot.s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - robot.s_hi[k]
+            row_id[m] = n_pts + nv + 2 * k + (0 if sign > 0 else 1)
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def _warm_rows(ws, m, n_prev):
+    """Warm start: the rows (of the first m) of the constraints active in the last QP, into ws.warm;
+    their count."""
+    n_warm = np.int64(0)
+    for t in range(m):
+        rid = ws.row_id[t]
+        for u in range(n_prev):
+            if ws.prev_ids[u] == rid:
+                ws.warm[n_warm] = t
+                n_warm += 1
+                break
+    return n_warm
+
+
+@numba.njit(cache=True, nogil=True)
 def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
@@ -145,22 +207,9 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     weight = 0.0
     for j in range(robot.mass.shape[0]):
         weight += robot.mass[j] * GRAVITY
-    theta[0] = 0.0
-    set_frame(theta, x, y, yaw, coupling, frame)
-    shift = _evaluate(robot, grid, ws, frame, np.int64(0), np.bool_(False), np.bool_(False))
-    if shift != shift:
+    nv = _touch_down(robot, grid, x, y, yaw, ws, frame, theta)
+    if nv < 0:
         return LEFT_TERRAIN, 0, 0
-    theta[0] -= shift
-    ws.T[2] = theta[0]
-    for i in range(n_pts):
-        ws.gaps[i] -= shift
-    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
-    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
-                            np.int64(0))
-    shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
-    theta[0] -= shift
-    _collect_near(n_pts, ws, nv, shift)
-    _lower_near(ws, shift)
     ref = ws.theta_ref
     for a in range(n):
         ref[a] = theta[a]
@@ -177,27 +226,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         row_id = ws.row_id
         if not fresh:
             sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes)
-        n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
-        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
-                             row_id[n_s:], n_pts)
-        m = n_s + n_v
-        for k in range(ns):
-            for sign in (1.0, -1.0):
-                for a in range(n):
-                    A[m, a] = 0.0
-                A[m, 3 + k] = sign
-                b[m] = robot.s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - robot.s_hi[k]
-                row_id[m] = n_pts + nv + 2 * k + (0 if sign > 0 else 1)
-                m += 1
-        # warm start: the rows of the constraints active in the last QP
-        n_warm = np.int64(0)
-        for t in range(m):
-            rid = row_id[t]
-            for u in range(n_prev):
-                if ws.prev_ids[u] == rid:
-                    ws.warm[n_warm] = t
-                    n_warm += 1
-                    break
+        m = _linearise(robot, ws, frame, theta, nv)
+        n_warm = _warm_rows(ws, m, n_prev)
         hq[0] = mu
         hq[1] = hq[2] = mu * robot.scale ** 2
         for k in range(ns):
