@@ -227,6 +227,20 @@ def _phase1(T, m, ncol, basis):
 
 
 @numba.njit(cache=True, nogil=True)
+def _limit_columns(robot, theta, T, m, ncol):
+    """Columns of the bogie limits the pose sits on (a limit pushes its variable back); the new
+    column count."""
+    for k in range(robot.coupling.shape[1]):
+        for sign in (1.0, -1.0):
+            if (sign > 0 and theta[3 + k] <= robot.s_lo[k] + 1e-6) or (sign < 0 and theta[3 + k] >= robot.s_hi[k] - 1e-6):
+                for a in range(m):
+                    T[a, ncol] = 0.0
+                T[6 + k, ncol] = sign
+                ncol += 1
+    return ncol
+
+
+@numba.njit(cache=True, nogil=True)
 def held_by(robot, ws, theta, com, nc, mu, stride=1):
     """Phase-1 LP of the module docstring over the first ``nc`` contacts of ``ws.lp``, with every
     ``stride``-th edge of the pyramid (2: the 4 edges downhill, level and back, a smaller pyramid
@@ -295,13 +309,7 @@ def held_by(robot, ws, theta, com, nc, mu, stride=1):
                     w = robot.coupling[root, k] * (g0 * v0 + g1 * v1 + g2 * v2) / L
                 T[6 + k, ncol] = w
             ncol += 1
-    for k in range(ns):  # a limit the bogie variable sits on pushes it back
-        for sign in (1.0, -1.0):
-            if (sign > 0 and theta[3 + k] <= robot.s_lo[k] + 1e-6) or (sign < 0 and theta[3 + k] >= robot.s_hi[k] - 1e-6):
-                for a in range(m):
-                    T[a, ncol] = 0.0
-                T[6 + k, ncol] = sign
-                ncol += 1
+    ncol = _limit_columns(robot, theta, T, m, ncol)
     # rows with rhs >= 0, artificials as the first basis, phase-1 reduced costs
     last = ncol + m
     for a in range(m):

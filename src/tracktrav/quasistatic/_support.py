@@ -179,6 +179,35 @@ def _warm_rows(ws, m, n_prev):
 
 
 @numba.njit(cache=True, nogil=True)
+def _keep_support(ws, k_act, n_prev, n_warm):
+    """Record the QP's active rows as the support (ws.prev_ids, ws.n_support: the equilibrium stage
+    reads them); whether it is the support of the step before."""
+    same = k_act == n_prev and n_warm == k_act
+    for u in range(k_act):
+        same = same and ws.row_id[ws.active[u]] == ws.prev_ids[u]
+    for u in range(k_act):
+        ws.prev_ids[u] = ws.row_id[ws.active[u]]
+    ws.n_support[0] = k_act
+    return same
+
+
+@numba.njit(cache=True, nogil=True)
+def _evaluate_trial(robot, grid, ws, frame, trial, ref, slope, nv):
+    """(full, shift): the trial's gaps, of the near samples only while its motion from ``ref``
+    provably keeps the others out of reach (else of all: ``full``), and the shift that lowers it to
+    touch (NaN off the known terrain)."""
+    full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
+    shift = _evaluate(robot, grid, ws, frame, nv, not full, not full)
+    if shift == shift and not full:  # lowering the trial to touch must not take it out of reach
+        trial[0] -= shift
+        full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
+        trial[0] += shift
+        if full:
+            shift = _evaluate(robot, grid, ws, frame, nv, np.bool_(False), np.bool_(False))
+    return full, shift
+
+
+@numba.njit(cache=True, nogil=True)
 def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
@@ -223,7 +252,6 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     for it in range(max_iter):
         set_frame(theta, x, y, yaw, coupling, frame)
         # linearised gaps of the near samples and vertices, and the bogie limits
-        row_id = ws.row_id
         if not fresh:
             sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes)
         m = _linearise(robot, ws, frame, theta, nv)
@@ -233,13 +261,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         for k in range(ns):
             hq[3 + k] = mu * robot.rho_b ** 2
         status, k_act, _ = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
-        same_support = k_act == n_prev and n_warm == k_act
-        for u in range(k_act):
-            same_support = same_support and row_id[ws.active[u]] == ws.prev_ids[u]
+        same_support = _keep_support(ws, k_act, n_prev, n_warm)
         n_prev = k_act
-        for u in range(k_act):
-            ws.prev_ids[u] = row_id[ws.active[u]]
-        ws.n_support[0] = k_act  # the support of the last step, for the equilibrium stage
         if status != 0:
             mu *= 4.0
             if mu > weight / MU_MIN_STEP:
@@ -252,14 +275,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         for k in range(ns):
             trial[3 + k] = min(robot.s_hi[k], max(robot.s_lo[k], trial[3 + k]))
         set_frame(trial, x, y, yaw, coupling, frame)
-        full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
-        shift = _evaluate(robot, grid, ws, frame, nv, not full, not full)
-        if shift == shift and not full:  # lowering the trial to touch must not take it out of reach
-            trial[0] -= shift
-            full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
-            trial[0] += shift
-            if full:
-                shift = _evaluate(robot, grid, ws, frame, nv, np.bool_(False), np.bool_(False))
+        full, shift = _evaluate_trial(robot, grid, ws, frame, trial, ref, slope, nv)
         if shift != shift:
             return LEFT_TERRAIN, it + 1, nv
         trial[0] -= shift
