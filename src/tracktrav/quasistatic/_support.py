@@ -117,97 +117,6 @@ def _step_size(scale, rho_b, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
-def _touch_down(robot, grid, x, y, yaw, ws, frame, theta):
-    """Lower the start theta (its z ignored) until it touches: by the samples, then by the DEM's
-    vertices gathered under it; fill the near lists. Returns the vertices gathered, -1 when a sample
-    is off the known terrain."""
-    n_pts = robot.pts.shape[0]
-    theta[0] = 0.0
-    set_frame(theta, x, y, yaw, robot.coupling, frame)
-    shift = _evaluate(robot, grid, ws, frame, np.int64(0), np.bool_(False), np.bool_(False))
-    if shift != shift:
-        return -1
-    theta[0] -= shift
-    ws.T[2] = theta[0]
-    for i in range(n_pts):
-        ws.gaps[i] -= shift
-    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
-    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
-                            np.int64(0))
-    shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
-    theta[0] -= shift
-    _collect_near(n_pts, ws, nv, shift)
-    _lower_near(ws, shift)
-    return nv
-
-
-@numba.njit(cache=True, nogil=True)
-def _linearise(robot, ws, frame, theta, nv):
-    """The QP's rows at theta (ws.A, ws.b, ws.row_id): the near samples' and vertices' linearised
-    gaps, then the bogie limits. Returns their count."""
-    A, b, row_id = ws.A, ws.b, ws.row_id
-    n = theta.shape[0]
-    n_pts = robot.pts.shape[0]
-    n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
-    n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
-                         row_id[n_s:], n_pts)
-    m = n_s + n_v
-    for k in range(n - 3):
-        for sign in (1.0, -1.0):
-            for a in range(n):
-                A[m, a] = 0.0
-            A[m, 3 + k] = sign
-            b[m] = robot.s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - robot.s_hi[k]
-            row_id[m] = n_pts + nv + 2 * k + (0 if sign > 0 else 1)
-            m += 1
-    return m
-
-
-@numba.njit(cache=True, nogil=True)
-def _warm_rows(ws, m, n_prev):
-    """Warm start: the rows (of the first m) of the constraints active in the last QP, into ws.warm;
-    their count."""
-    n_warm = np.int64(0)
-    for t in range(m):
-        rid = ws.row_id[t]
-        for u in range(n_prev):
-            if ws.prev_ids[u] == rid:
-                ws.warm[n_warm] = t
-                n_warm += 1
-                break
-    return n_warm
-
-
-@numba.njit(cache=True, nogil=True)
-def _keep_support(ws, k_act, n_prev, n_warm):
-    """Record the QP's active rows as the support (ws.prev_ids, ws.n_support: the equilibrium stage
-    reads them); whether it is the support of the step before."""
-    same = k_act == n_prev and n_warm == k_act
-    for u in range(k_act):
-        same = same and ws.row_id[ws.active[u]] == ws.prev_ids[u]
-    for u in range(k_act):
-        ws.prev_ids[u] = ws.row_id[ws.active[u]]
-    ws.n_support[0] = k_act
-    return same
-
-
-@numba.njit(cache=True, nogil=True)
-def _evaluate_trial(robot, grid, ws, frame, trial, ref, slope, nv):
-    """(full, shift): the trial's gaps, of the near samples only while its motion from ``ref``
-    provably keeps the others out of reach (else of all: ``full``), and the shift that lowers it to
-    touch (NaN off the known terrain)."""
-    full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
-    shift = _evaluate(robot, grid, ws, frame, nv, not full, not full)
-    if shift == shift and not full:  # lowering the trial to touch must not take it out of reach
-        trial[0] -= shift
-        full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
-        trial[0] += shift
-        if full:
-            shift = _evaluate(robot, grid, ws, frame, nv, np.bool_(False), np.bool_(False))
-    return full, shift
-
-
-@numba.njit(cache=True, nogil=True)
 def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
@@ -236,9 +145,22 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     weight = 0.0
     for j in range(robot.mass.shape[0]):
         weight += robot.mass[j] * GRAVITY
-    nv = _touch_down(robot, grid, x, y, yaw, ws, frame, theta)
-    if nv < 0:
+    theta[0] = 0.0
+    set_frame(theta, x, y, yaw, coupling, frame)
+    shift = _evaluate(robot, grid, ws, frame, np.int64(0), np.bool_(False), np.bool_(False))
+    if shift != shift:
         return LEFT_TERRAIN, 0, 0
+    theta[0] -= shift
+    ws.T[2] = theta[0]
+    for i in range(n_pts):
+        ws.gaps[i] -= shift
+    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
+    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
+                            np.int64(0))
+    shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
+    theta[0] -= shift
+    _collect_near(n_pts, ws, nv, shift)
+    _lower_near(ws, shift)
     ref = ws.theta_ref
     for a in range(n):
         ref[a] = theta[a]
@@ -252,17 +174,42 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     for it in range(max_iter):
         set_frame(theta, x, y, yaw, coupling, frame)
         # linearised gaps of the near samples and vertices, and the bogie limits
+        row_id = ws.row_id
         if not fresh:
             sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes)
-        m = _linearise(robot, ws, frame, theta, nv)
-        n_warm = _warm_rows(ws, m, n_prev)
+        n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
+        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
+                             row_id[n_s:], n_pts)
+        m = n_s + n_v
+        for k in range(ns):
+            for sign in (1.0, -1.0):
+                for a in range(n):
+                    A[m, a] = 0.0
+                A[m, 3 + k] = sign
+                b[m] = robot.s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - robot.s_hi[k]
+                row_id[m] = n_pts + nv + 2 * k + (0 if sign > 0 else 1)
+                m += 1
+        # warm start: the rows of the constraints active in the last QP
+        n_warm = np.int64(0)
+        for t in range(m):
+            rid = row_id[t]
+            for u in range(n_prev):
+                if ws.prev_ids[u] == rid:
+                    ws.warm[n_warm] = t
+                    n_warm += 1
+                    break
         hq[0] = mu
         hq[1] = hq[2] = mu * robot.scale ** 2
         for k in range(ns):
             hq[3 + k] = mu * robot.rho_b ** 2
         status, k_act, _ = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
-        same_support = _keep_support(ws, k_act, n_prev, n_warm)
+        same_support = k_act == n_prev and n_warm == k_act
+        for u in range(k_act):
+            same_support = same_support and row_id[ws.active[u]] == ws.prev_ids[u]
         n_prev = k_act
+        for u in range(k_act):
+            ws.prev_ids[u] = row_id[ws.active[u]]
+        ws.n_support[0] = k_act  # the support of the last step, for the equilibrium stage
         if status != 0:
             mu *= 4.0
             if mu > weight / MU_MIN_STEP:
@@ -275,7 +222,14 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         for k in range(ns):
             trial[3 + k] = min(robot.s_hi[k], max(robot.s_lo[k], trial[3 + k]))
         set_frame(trial, x, y, yaw, coupling, frame)
-        full, shift = _evaluate_trial(robot, grid, ws, frame, trial, ref, slope, nv)
+        full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
+        shift = _evaluate(robot, grid, ws, frame, nv, not full, not full)
+        if shift == shift and not full:  # lowering the trial to touch must not take it out of reach
+            trial[0] -= shift
+            full = _motion_bound(robot.rho, robot.rho_b, trial, ref, slope) >= CULL_DISTANCE
+            trial[0] += shift
+            if full:
+                shift = _evaluate(robot, grid, ws, frame, nv, np.bool_(False), np.bool_(False))
         if shift != shift:
             return LEFT_TERRAIN, it + 1, nv
         trial[0] -= shift
