@@ -254,3 +254,18 @@ def test_batch_with_worker_processes_matches_in_process(flat):
     b = tracktrav.assess_many(flat, robot, states, workers=2)
     np.testing.assert_array_equal(a.z, b.z)
     np.testing.assert_array_equal(a.flipper_angles, b.flipper_angles)
+
+
+def test_a_fall_is_judged_against_the_simulated_patch_not_the_whole_dem():
+    """The fall test reads the patch the robot was simulated on: a window of a DEM cuts the same
+    patch as the DEM, so a tiled map keeps the status even where the DEM's lowest cell is elsewhere."""
+    from types import SimpleNamespace
+
+    from tracktrav.physics.state import FALL_DEPTH, _status
+    from tracktrav.status import Status
+
+    settled = SimpleNamespace(converged=True, steps=10)
+    patch = Terrain(np.full((5, 5), 2.0), 0.05)  # its lowest cell 2 m, the DEM's may be far lower
+    below, above = 2.0 - FALL_DEPTH - 0.01, 2.0 - FALL_DEPTH + 0.01
+    assert _status(settled, 0.0, 0.0, below, patch, "")[0] == Status.LEFT_TERRAIN
+    assert _status(settled, 0.0, 0.0, above, patch, "") == (Status.REST, "")
