@@ -265,7 +265,7 @@ def test_a_fall_is_judged_against_the_simulated_patch_not_the_whole_dem():
     from tracktrav.status import Status
 
     settled = SimpleNamespace(converged=True, steps=10)
-    patch = Terrain(np.full((5, 5), 2.0), 0.05)  # its lowest cell 2 m, the DEM's may be far lower
+    patch = Terrain(np.full((5, 5), 2.0), 0.05, (0.0, 0.0))  # its lowest cell 2 m, the DEM's may be far lower
     below, above = 2.0 - FALL_DEPTH - 0.01, 2.0 - FALL_DEPTH + 0.01
     assert _status(settled, 0.0, 0.0, below, patch, "")[0] == Status.LEFT_TERRAIN
     assert _status(settled, 0.0, 0.0, above, patch, "") == (Status.REST, "")
