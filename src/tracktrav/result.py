@@ -96,7 +96,25 @@ class StableState(Pose):
 
 
 @dataclass
-class StableStates:
+class PoseRows:
+    """The columns every batch of N rows starts with: the method, the prescribed (N, 3) states
+    (x, y, yaw), and per row the final pose (metres, radians) and its drift from the prescribed state."""
+
+    method: str
+    states: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    dyaw: np.ndarray
+
+
+@dataclass
+class StableStates(PoseRows):
     """Stable states of N prescribed states, one row each: what every stabiliser's
     ``stable_states(terrain, robot, states, options)`` returns (a single state is a batch of one).
 
@@ -121,17 +139,6 @@ class StableStates:
     terrain keeps the pose it ended in.
     """
 
-    method: str
-    states: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    z: np.ndarray
-    roll: np.ndarray
-    pitch: np.ndarray
-    yaw: np.ndarray
-    dx: np.ndarray
-    dy: np.ndarray
-    dyaw: np.ndarray
     bogie_angles: np.ndarray
     flipper_angles: np.ndarray
     flipper_in_contact: np.ndarray
@@ -332,7 +339,7 @@ BATCH_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw", "G", 
 
 
 @dataclass
-class BatchAssessment:
+class BatchAssessment(PoseRows):
     """Many assessments as arrays of length N (NaN where ``valid`` is False).
 
     Attributes
@@ -358,17 +365,6 @@ class BatchAssessment:
         `tracktrav.pipeline.add_support_polygons` computes them, about 40 us per row).
     """
 
-    method: str
-    states: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    z: np.ndarray
-    roll: np.ndarray
-    pitch: np.ndarray
-    yaw: np.ndarray
-    dx: np.ndarray
-    dy: np.ndarray
-    dyaw: np.ndarray
     G: np.ndarray
     O: np.ndarray
     A: np.ndarray
