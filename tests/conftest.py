@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +52,78 @@ def normal_at(terrain, x, y) -> np.ndarray:
 def reason_at(costmap, k: int, r: int, c: int) -> str:
     """Why state (yaw k, row r, column c) of a `CostMap` is invalid ("" if valid)."""
     return costmap.reasons[int(costmap.reason_code[k, r, c])]
+
+
+class BackgroundJob:
+    """A subprocess whose output a test reads later: `run_limited`'s limits, output in files (a pipe
+    could fill and block it), and a scratch folder (``folder``) removed with it; ``folder_env`` names
+    an environment variable that is set to a subfolder of it (for example a numba cache of its own)."""
+
+    def __init__(self, cmd, cpu_seconds: float, env=None, input: str | None = None, folder_env: str | None = None):
+        import resource
+
+        limit = int(cpu_seconds)
+
+        def limits():
+            resource.setrlimit(resource.RLIMIT_CPU, (limit, limit))
+
+        self.folder = Path(tempfile.mkdtemp(prefix="tracktrav-job-"))
+        if folder_env is not None:
+            env = dict(env if env is not None else os.environ, **{folder_env: str(self.folder / folder_env.lower())})
+        self.timeout = 15 * limit
+        self._out = open(self.folder / "stdout", "w+")
+        self._err = open(self.folder / "stderr", "w+")
+        self.proc = subprocess.Popen(cmd, preexec_fn=limits, env=env, stdin=subprocess.PIPE, stdout=self._out,
+                                     stderr=self._err, text=True)
+        self.proc.stdin.write(input or "")
+        self.proc.stdin.close()
+
+    def result(self) -> subprocess.CompletedProcess:
+        """Wait for it (the wall-clock timeout, 15 times the CPU limit, only ends a blocked process)."""
+        try:
+            self.proc.wait(timeout=self.timeout)
+        finally:
+            self.close()
+        return subprocess.CompletedProcess(self.proc.args, self.proc.returncode, self._stdout, self._stderr)
+
+    def close(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        for f in (self._out, self._err):
+            if not f.closed:
+                f.seek(0)
+                setattr(self, "_stdout" if f is self._out else "_stderr", f.read())
+                f.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+#: jobs started when collection finishes, by test node id (see `pytest_collection_finish`)
+_JOBS: dict[str, BackgroundJob] = {}
+
+
+def pytest_collection_finish(session):
+    """Start the background jobs of the tests selected to run: a test module's ``BACKGROUND`` maps a
+    test's name to a function of no arguments that returns its `BackgroundJob`. A long subprocess
+    (a fresh numba compilation, over a minute) then runs on the second core while the suite goes on,
+    and its test only waits for what is left of it."""
+    for item in session.items:
+        make = getattr(item.module, "BACKGROUND", {}).get(getattr(item, "originalname", item.name))
+        if make is not None and item.nodeid not in _JOBS:
+            _JOBS[item.nodeid] = make()
+
+
+def pytest_sessionfinish(session):
+    for job in _JOBS.values():  # the tests that did not run (-x, a keyboard interrupt)
+        job.close()
+    _JOBS.clear()
+
+
+@pytest.fixture
+def background_job(request) -> BackgroundJob:
+    """This test's job from its module's ``BACKGROUND``, started at collection (or now)."""
+    job = _JOBS.pop(request.node.nodeid, None)
+    return job if job is not None else request.module.BACKGROUND[request.node.originalname]()
 
 
 def run_limited(cmd, cpu_seconds: float, **kwargs):

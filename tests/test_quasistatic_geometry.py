@@ -25,7 +25,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import run_limited
+from conftest import BackgroundJob
 from _flipper_oracle import flipper_penetration
 from tracktrav.options import AssessOptions
 from tracktrav.physics.scene import extract_patch, get_scene
@@ -301,12 +301,21 @@ print("RESULT " + json.dumps(out))
 """
 
 
+def _six_bogies_job() -> BackgroundJob:
+    """The script under NUMBA_BOUNDSCHECK=1 with a numba cache of its own (a fresh compilation)."""
+    job_env = dict(os.environ, NUMBA_BOUNDSCHECK="1",
+                   PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
+    return BackgroundJob([sys.executable, "-c", SIX_BOGIES_SCRIPT], 600, env=job_env, input=SIX_BOGIES_YAML,
+                         folder_env="NUMBA_CACHE_DIR")
+
+
+# its compilation (over a minute of CPU) starts when collection finishes and runs beside the suite
+BACKGROUND = {"test_six_independent_bogies_under_boundscheck": _six_bogies_job}
+
+
 @pytest.mark.slow
-def test_six_independent_bogies_under_boundscheck(tmp_path):
-    env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"),
-               PYTHONPATH=os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")]))
-    proc = run_limited([sys.executable, "-c", SIX_BOGIES_SCRIPT], 600, input=SIX_BOGIES_YAML, env=env,
-                       capture_output=True, text=True)
+def test_six_independent_bogies_under_boundscheck(background_job):
+    proc = background_job.result()
     assert proc.returncode == 0, proc.stderr[-3000:]
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     assert line, proc.stdout[-2000:]

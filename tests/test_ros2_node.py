@@ -294,23 +294,25 @@ def test_parameters_out_of_range_or_read_only_are_refused_with_the_reason(ros):
 
 @pytest.mark.slow
 def test_many_clouds_keep_up_or_drop_stale_and_memory_stays_flat(ros):
-    """1,000 clouds at 10 Hz, as bench/bench_ros2.py sends them,
-    each a 1 m patch of new heights: the node merges them or drops the stale ones, answers after
-    the burst, and its RSS grows less than 50 MB after the first 50."""
+    """1,000 clouds at 40 Hz, each a 1 m patch of new heights (bench/bench_ros2.py sends the same
+    clouds at 10 Hz): the node merges them or drops the stale ones, answers after the burst, and its
+    RSS grows less than 50 MB after the first 50. Four times the bench's rate keeps the test at 25 s
+    and loads the merge harder."""
     client, node = ros["client"], ros["node"]
     rng = np.random.default_rng(0)
     base = H.dem_points(ros["terrain"])
     near = base[(np.abs(base[:, 0] - 1.0) < 1.5) & (np.abs(base[:, 1]) < 1.5)]
     rss0 = None
     t0 = time.monotonic()
-    for i in range(1000):  # 100 s, mostly waiting
+    period = 0.025  # 40 Hz: 25 s, mostly waiting
+    for i in range(1000):
         cx, cy = rng.uniform(-0.3, 2.3), rng.uniform(-1.3, 1.3)
         patch = near[(np.abs(near[:, 0] - cx) < 0.5) & (np.abs(near[:, 1] - cy) < 0.5)].copy()
         patch[:, 2] += rng.uniform(0.0, 0.02)
         client.pub_points.publish(H.pointcloud2(patch, "map", client.stamp()))
         if i == 50:
             rss0 = node.rss_mb()
-        time.sleep(max(0.0, t0 + 0.1 * (i + 1) - time.monotonic()))
+        time.sleep(max(0.0, t0 + period * (i + 1) - time.monotonic()))
     k = client.count("/tracktrav/costmap")
     client.pub_points.publish(H.pointcloud2(near, "map", client.stamp()))  # back to the generated terrain
     client.wait_new("/tracktrav/costmap", k, 60, "a map after the burst")
