@@ -18,8 +18,10 @@ import math
 import os
 import platform
 import statistics
+import sys
 import tempfile
 import time
+from pathlib import Path
 import warnings
 
 import numpy as np
@@ -31,6 +33,9 @@ from tracktrav.learn.run import generate
 from tracktrav.learn.window import WindowMeasurer
 from tracktrav.terrain import generators
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from _synthetic import synthetic_assess  # noqa: E402 - the closed-form stand-in of the tests
+
 
 def machine() -> str:
     return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, {platform.platform()}"
@@ -38,7 +43,7 @@ def machine() -> str:
 
 def bench_predict(robot, repeats: int, n: int = 10_000) -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        model = learn(robot, tmp, 600, evaluator="synthetic", workers=1, figure=False).model
+        model = learn(robot, tmp, 600, evaluator=synthetic_assess, workers=1, figure=False).model
     terrain = generators.rough(20.0, 0.05, roughness=0.08, correlation_length=0.3, slope=math.radians(12), rng=1)
     rng = np.random.default_rng(0)
     x, y = rng.uniform(-9, 9, n), rng.uniform(-9, 9, n)

@@ -6,7 +6,7 @@
 A *cell* here is one cell of a map layer, i.e. one state (x, y, yaw): the map has rows x cols x yaws
 of them. Timed, per run (medians printed): the summed-area tables of the DEM, `predict_map` (window
 features, envelope, the model and its band at every state, the layers and their summaries over
-yaw), and writing the `.npz` apart. The model is a 600-sample one (synthetic evaluator): the cost of a
+yaw), and writing the `.npz` apart. The model is a 600-sample one (the closed-form stand-in of tests/_synthetic.py): the cost of a
 prediction depends on the model's shape (17 inputs, degree <= 2, the targets), not on its data.
 Prints the machine and its load average (the machine may be shared: the CPU time of this process, all
 threads, says what the work costs whatever the load). Nothing here is a test.
@@ -19,8 +19,10 @@ import math
 import os
 import platform
 import statistics
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numba
 
@@ -29,6 +31,9 @@ from tracktrav.learn import learn
 from tracktrav.learn.predict_map import predict_map
 from tracktrav.learn.window import WindowMeasurer
 from tracktrav.terrain import generators
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from _synthetic import synthetic_assess  # noqa: E402 - the closed-form stand-in of the tests
 
 
 def machine() -> str:
@@ -48,7 +53,7 @@ def main() -> None:
     args = parser.parse_args()
     robot = tracktrav.RobotModel.load(args.robot)
     with tempfile.TemporaryDirectory() as tmp:
-        model = learn(robot, f"{tmp}/m", 600, evaluator="synthetic", workers=1, figure=False, ceiling_groups=0).model
+        model = learn(robot, f"{tmp}/m", 600, evaluator=synthetic_assess, workers=1, figure=False, ceiling_groups=0).model
         terrain = generators.rough(args.size, args.resolution, roughness=0.08, correlation_length=0.3,
                                    slope=math.radians(12), rng=1)
         predict_map(model, terrain, yaws=2, stride=max(8, args.stride))  # compile / load the kernels

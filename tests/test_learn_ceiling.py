@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from _synthetic import synthetic_assess
 from tracktrav import InputError, RobotModel
 from tracktrav.learn.ceiling import ceiling_specs, measure_noise_ceiling, noise_ceiling
 from tracktrav.learn.patches import FeatureRanges
@@ -63,7 +64,7 @@ def test_measured_ceiling_of_the_synthetic_stand_in():
     # The stand-in's costs are closed-form in the *measured* window features, which the random
     # terrain moves away from the nominal ones only a little: G = 0.2 + 2 roughness depends on the
     # nominal roughness almost exactly, so its ceiling is near 1; every target's lies in [0, 1].
-    task = SampleTask(robot=RobotModel.load("talos"), evaluator="synthetic")
+    task = SampleTask(robot=RobotModel.load("talos"), evaluator=synthetic_assess)
     out = measure_noise_ceiling(task, RANGES, groups=8, replicates=3, seed=0)
     assert set(out) >= {"G", "O", "A"}
     assert out["G"]["ceiling"] > 0.9 and out["G"]["groups"] == 8

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from _synthetic import synthetic_assess
 from tracktrav import InputError, RobotModel
 from tracktrav.learn.dataset import MANIFEST, open_dataset, read_dataset, robot_hash
 from tracktrav.learn.run import generate
@@ -26,7 +27,7 @@ def scout():
 
 
 def run(robot, path, n, **kw):
-    kw.setdefault("evaluator", "synthetic")
+    kw.setdefault("evaluator", synthetic_assess)
     kw.setdefault("workers", 1)
     kw.setdefault("chunk_size", 8)
     return generate(robot, path, n, **kw)
@@ -143,19 +144,15 @@ def test_csv_and_parquet_hold_the_same_rows(talos, tmp_path):
     assert_same_rows(read_dataset(tmp_path / "p")[1], read_dataset(tmp_path / "c")[1])
 
 
-def test_a_failed_sample_is_a_row_with_its_reason(talos, tmp_path, monkeypatch):
-    import tracktrav.learn.synthetic as synthetic
+def test_a_failed_sample_is_a_row_with_its_reason(talos):
     from tracktrav import PhysicsError
-
-    original = synthetic.synthetic_assess
 
     def flaky(terrain, robot, x, y, yaw, **kw):
         if terrain.heights[3, 3] > 0:
             raise PhysicsError("simulation diverged")
-        return original(terrain, robot, x, y, yaw, **kw)
+        return synthetic_assess(terrain, robot, x, y, yaw, **kw)
 
-    monkeypatch.setattr(synthetic, "synthetic_assess", flaky)
-    task = SampleTask(robot=talos, evaluator="synthetic")
+    task = SampleTask(robot=talos, evaluator=flaky)
     cols = task(sample_specs(np.arange(12), FeatureRanges(), seed=0))
     bad = ~cols["valid"]
     assert 0 < bad.sum() < 12
@@ -188,11 +185,31 @@ def test_bad_generate_input(talos, tmp_path):
         read_dataset(tmp_path / "nothing")
 
 
+def test_the_evaluator_is_assess_or_a_callable_with_its_signature(talos, tmp_path):
+    """The closed-form stand-in is this test folder's (`_synthetic`), passed as a callable; the
+    manifest names it; the old string and anything else that cannot stand in for `tracktrav.assess`
+    is refused in one line naming what would be right."""
+    run(talos, tmp_path / "d", 3)
+    manifest = json.loads((tmp_path / "d" / MANIFEST).read_text())
+    assert manifest["evaluator"] == "_synthetic.synthetic_assess"
+    assert SampleTask(robot=talos).evaluator == "assess"
+    for bad, match in (("synthetic", "unknown evaluator 'synthetic': pass 'assess' or a callable with "
+                                     "tracktrav.assess's signature .* tests/_synthetic.py"),
+                       (3, "evaluator must be 'assess' or a callable with tracktrav.assess's signature, got int"),
+                       (lambda terrain, robot: None, "cannot be called as tracktrav.assess is "
+                                                     r"\(terrain, robot, x, y, yaw, \*, method, options\)")):
+        with pytest.raises(InputError, match=match) as err:
+            run(talos, tmp_path / "e", 3, evaluator=bad)
+        assert "\n" not in str(err.value)
+        with pytest.raises(InputError, match=match):
+            SampleTask(robot=talos, evaluator=bad)
+
+
 def test_stored_features_are_what_predict_measures_on_the_patch(talos):
     from tracktrav.learn.patches import make_patch
     from tracktrav.learn.window import WindowMeasurer, envelope_geometry, inner_half_size
 
-    task = SampleTask(robot=talos, evaluator="synthetic")
+    task = SampleTask(robot=talos, evaluator=synthetic_assess)
     specs = sample_specs(np.arange(5), FeatureRanges(), seed=9)
     cols = task(specs)
     for k, spec in enumerate(specs):
@@ -213,7 +230,7 @@ def test_quasistatic_mosaic_rows_hold_the_patch_features_and_the_time_per_stage(
 
     specs = sample_specs(np.arange(66, 72), FeatureRanges(), seed=9)  # across two mosaics
     cols = SampleTask(robot=talos, method="quasistatic")(specs)
-    alone = SampleTask(robot=talos, evaluator="synthetic")(specs)  # one patch at a time
+    alone = SampleTask(robot=talos, evaluator=synthetic_assess)(specs)  # one patch at a time
     for name in ("slope", "aspect", "roughness", "heading", "slope_inner", "roughness_inner", "heading_inner",
                  "env_pitch", "env_roll", "env_twist", "env_bulge", "yaw_path"):
         np.testing.assert_allclose(cols[name], alone[name], rtol=0, atol=1e-9, err_msg=name)

@@ -5,6 +5,7 @@ import socket
 import numpy as np
 import pytest
 
+from _synthetic import synthetic_assess
 from tracktrav import InputError, RobotModel
 from tracktrav.learn.dataset import read_dataset
 from tracktrav.learn.engines import LocalEngine, check_workers, make_engine, split
@@ -38,13 +39,13 @@ def test_split_is_contiguous_and_balanced():
 
 
 def test_local_pool_matches_in_process_evaluation(talos, tmp_path):
-    generate(talos, tmp_path / "one", 30, evaluator="synthetic", workers=1, chunk_size=7)
-    generate(talos, tmp_path / "two", 30, evaluator="synthetic", workers=2, chunk_size=7)
+    generate(talos, tmp_path / "one", 30, evaluator=synthetic_assess, workers=1, chunk_size=7)
+    generate(talos, tmp_path / "two", 30, evaluator=synthetic_assess, workers=2, chunk_size=7)
     same(read_dataset(tmp_path / "one")[1], read_dataset(tmp_path / "two")[1])
 
 
 def test_engine_yields_chunks_in_order(talos):
-    task = SampleTask(robot=talos, evaluator="synthetic")
+    task = SampleTask(robot=talos, evaluator=synthetic_assess)
     specs = sample_specs(np.arange(9), FeatureRanges(), seed=0)
     with LocalEngine(1) as engine:
         out = list(engine.map_chunks(task, [specs[:4], specs[4:6], specs[6:]]))
@@ -53,13 +54,23 @@ def test_engine_yields_chunks_in_order(talos):
 
 @pytest.mark.slow
 def test_ray_engine_on_a_real_local_instance_matches_local(talos, tmp_path):
+    """The stand-in evaluator lives in tests/, which Ray's workers cannot import: cloudpickle sends
+    its module by value (what a user does for an evaluator outside an installed package)."""
     pytest.importorskip("ray")
-    generate(talos, tmp_path / "local", 24, evaluator="synthetic", workers=1, chunk_size=6)
-    _, stats = generate(talos, tmp_path / "ray", 24, evaluator="synthetic", engine="ray", workers=2, chunk_size=6)
+    import ray
+    import ray.cloudpickle
+
+    import _synthetic
+
+    generate(talos, tmp_path / "local", 24, evaluator=synthetic_assess, workers=1, chunk_size=6)
+    ray.cloudpickle.register_pickle_by_value(_synthetic)
+    try:
+        _, stats = generate(talos, tmp_path / "ray", 24, evaluator=synthetic_assess, engine="ray", workers=2,
+                            chunk_size=6)
+    finally:
+        ray.cloudpickle.unregister_pickle_by_value(_synthetic)
     assert stats.written == 24
     same(read_dataset(tmp_path / "local")[1], read_dataset(tmp_path / "ray")[1])
-    import ray
-
     assert not ray.is_initialized()  # the instance it started is shut down
 
 
@@ -73,7 +84,7 @@ def test_unreachable_ray_address_is_one_line(talos, tmp_path):
     pytest.importorskip("ray")
     port = _closed_port()
     with pytest.raises(InputError) as err:
-        generate(talos, tmp_path / "d", 4, evaluator="synthetic", engine="ray", address=f"127.0.0.1:{port}")
+        generate(talos, tmp_path / "d", 4, evaluator=synthetic_assess, engine="ray", address=f"127.0.0.1:{port}")
     text = str(err.value)
     assert f"cannot reach the Ray cluster at '127.0.0.1:{port}'" in text and "ray start --head" in text
     assert "\n" not in text

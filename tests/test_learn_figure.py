@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _synthetic import synthetic_assess
 from tracktrav import RobotModel
 from tracktrav.learn import learn
 from tracktrav.learn.dataset import read_dataset
@@ -22,7 +23,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "tracktrav"
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("fig9") / "run"
-    result = learn(RobotModel.load("talos"), out, 600, evaluator="synthetic", workers=1, ceiling_groups=0)
+    result = learn(RobotModel.load("talos"), out, 600, evaluator=synthetic_assess, workers=1, ceiling_groups=0)
     _, columns = read_dataset(out, limit=600)
     return result, columns
 

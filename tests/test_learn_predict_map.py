@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
+from _synthetic import synthetic_assess
 from conftest import reason_at
 from tracktrav import RobotModel
 from tracktrav.cli import main
@@ -25,7 +26,7 @@ def run_cli(capsys, *args):
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     folder = tmp_path_factory.mktemp("pmap")
-    result = learn(RobotModel.load("talos"), folder / "run", 600, evaluator="synthetic", workers=1, figure=False,
+    result = learn(RobotModel.load("talos"), folder / "run", 600, evaluator=synthetic_assess, workers=1, figure=False,
                    ceiling_groups=0)
     dem = generators.rough(4.0, 0.05, roughness=0.05, correlation_length=0.2, slope=math.radians(8), aspect=0.7,
                            rng=3)

@@ -10,6 +10,7 @@ import os
 import numpy as np
 import pytest
 
+from _synthetic import synthetic_assess
 from tracktrav import InputError, RobotModel, Terrain
 from tracktrav.learn import OutOfRangeWarning, learn, load_model, predict
 from tracktrav.learn.patches import FeatureRanges
@@ -30,7 +31,7 @@ def talos():
 @pytest.fixture(scope="module")
 def trained(talos, tmp_path_factory):
     out = tmp_path_factory.mktemp("learn") / "run"
-    result = learn(talos, out, 600, evaluator="synthetic", workers=1, figure=False)
+    result = learn(talos, out, 600, evaluator=synthetic_assess, workers=1, figure=False)
     return result, out
 
 

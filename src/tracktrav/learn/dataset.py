@@ -66,7 +66,8 @@ class Manifest:
     seed : int; method : ``physics`` / ``quasistatic``; sampler : see `patches.SAMPLERS`;
     ranges : FeatureRanges; resolution : metres per cell of the patches;
     options : dict of the `AssessOptions` used; format : ``parquet`` or ``csv``;
-    evaluator : ``assess`` or ``synthetic``.
+    evaluator : ``assess``, or the ``module.qualname`` of the callable that stood in for it
+        (`samples.evaluator_name`).
     """
 
     robot_name: str

@@ -9,7 +9,8 @@ engine or the number of workers. At most ``prefetch`` chunks are in flight at a 
 * ``ray``: the same slices as Ray tasks, on the cluster at ``address`` (``ray start --head`` makes
   one; ``auto`` finds a running one) or, with no address, on a local Ray instance started with
   ``ray.init(num_cpus=workers)`` and shut down afterwards. Workers must be able to import
-  tracktrav (the same environment on every node).
+  tracktrav (the same environment on every node) and the module of a callable evaluator, unless
+  that module is sent by value (``ray.cloudpickle.register_pickle_by_value(module)``).
 """
 
 from __future__ import annotations

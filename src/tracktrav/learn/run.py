@@ -29,7 +29,7 @@ from .figure import MobilityFigure, mobility_figure
 from .calibration import BAND_LEVELS, check_band_levels
 from .fit import fit_model
 from .model import MobilityModel
-from .samples import STAGE_NAMES, STAGE_SECONDS, SampleTask
+from .samples import ASSESS, STAGE_NAMES, STAGE_SECONDS, SampleTask, evaluator_name
 from .window import envelope_geometry
 
 DEFAULT_SAMPLES = 5000
@@ -118,7 +118,7 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
              engine: str = "local", address: str | None = None, workers: int | None = None, seed: int = 0,
              sampler: str = "sobol", ranges: FeatureRanges | None = None, resolution: float = 0.05,
              options: AssessOptions | None = None, format: str = "parquet", chunk_size: int | None = None,
-             evaluator: str = "assess", repair: bool = False,
+             evaluator: str | Callable = ASSESS, repair: bool = False,
              progress: Callable[[int, int], None] | None = None) -> tuple[DatasetFolder, GenerateStats]:
     """Make sure ``out_dir`` holds samples 0 .. ``samples`` - 1; evaluate only those missing.
 
@@ -136,6 +136,8 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
     resolution : m per patch cell. options : AssessOptions. format : ``parquet`` or ``csv``.
     chunk_size : samples written per chunk (an interruption loses at most the chunks in flight);
         default `auto_chunk`.
+    evaluator : ``"assess"`` (the pipeline) or a callable with `tracktrav.assess`'s signature that
+        stands in for it (see `samples.SampleTask`); the manifest records its name.
     repair : move unreadable chunks into ``damaged/`` and recompute their rows.
     progress : called with (done, total) after each chunk.
 
@@ -146,7 +148,7 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
     """
     samples = check_samples(samples)
     check_engine(engine, workers, address)
-    if workers is None and engine == "local" and evaluator == "assess" \
+    if workers is None and engine == "local" and evaluator == ASSESS \
             and method in SCHEDULES and not SCHEDULES[method].processes:  # the stabiliser threads itself
         workers = 1
     if chunk_size is None:
@@ -165,7 +167,7 @@ def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, meth
     task = SampleTask(robot=robot, method=method, options=options, resolution=float(resolution), evaluator=evaluator)
     manifest = Manifest(robot_name=robot.name, robot_hash=robot_hash(robot), seed=int(seed), method=method,
                         sampler=sampler, ranges=ranges, resolution=float(resolution),
-                        options=dataclasses.asdict(options), format=format, evaluator=evaluator)
+                        options=dataclasses.asdict(options), format=format, evaluator=evaluator_name(evaluator))
     with dataset_lock(out_dir):
         return _generate_locked(out_dir, manifest, task, samples, ranges, sampler, seed, chunk_size, engine,
                                 workers, address, repair, progress)
@@ -249,7 +251,7 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
     ceiling = None
     if ceiling_groups:
         task = SampleTask(robot=robot, method=m.method, options=kwargs.get("options") or AssessOptions(),
-                          resolution=m.resolution, evaluator=m.evaluator)
+                          resolution=m.resolution, evaluator=kwargs.get("evaluator", ASSESS))
         start = time.perf_counter()
         per_target = measure_noise_ceiling(task, m.ranges, ceiling_groups, ceiling_replicates, seed=m.seed)
         ceiling = {"groups": int(ceiling_groups), "replicates": int(ceiling_replicates),

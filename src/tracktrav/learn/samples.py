@@ -7,8 +7,10 @@ Calling it on a list of `SampleSpec` returns a column table (dict of equal-lengt
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +24,9 @@ from ..transforms import wrap_angle
 from .window import WindowMeasurer, envelope_geometry, inner_half_size
 
 METHODS = ("physics", "quasistatic")
-EVALUATORS = ("assess", "synthetic")
+
+#: What `SampleTask.evaluator` takes besides a callable: the pipeline itself.
+ASSESS = "assess"
 
 #: Stages of `Assessment.timings` stored as ``t_<stage>`` columns (milliseconds).
 STAGES = ("stabilize", "articulate", "G", "O", "A", "total")
@@ -48,21 +52,23 @@ class SampleTask:
     method : ``"physics"`` or ``"quasistatic"``, passed to `tracktrav.assess`.
     options : AssessOptions
     resolution : float, metres per cell of the patches.
-    evaluator : ``"assess"`` (the pipeline) or ``"synthetic"`` (the closed-form stand-in of
-        `tracktrav.learn.synthetic`, for tests and engine benchmarks).
+    evaluator : ``"assess"`` (the pipeline, `tracktrav.assess`; quasi-static samples go through
+        `tracktrav.assess_many` in mosaics) or a callable with `tracktrav.assess`'s signature,
+        ``evaluator(terrain, robot, x, y, yaw, *, method=..., options=...) -> Assessment``, called
+        once per sample (a stand-in for tests and benchmarks). Engines with several processes pickle
+        it: a module-level function of a module the workers can import (see `check_evaluator`).
     """
 
     robot: RobotModel
     method: str = "physics"
     options: AssessOptions = field(default_factory=AssessOptions)
     resolution: float = 0.05
-    evaluator: str = "assess"
+    evaluator: str | Callable = ASSESS
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r}; expected one of {', '.join(METHODS)}")
-        if self.evaluator not in EVALUATORS:
-            raise InputError(f"unknown evaluator {self.evaluator!r}; expected one of {', '.join(EVALUATORS)}")
+        check_evaluator(self.evaluator)
 
     @property
     def half_size(self) -> float:
@@ -79,7 +85,7 @@ class SampleTask:
 
         The columns also hold `STAGE_SECONDS`: the seconds this call spent per stage."""
         clock = dict.fromkeys(STAGE_NAMES, 0.0)
-        if not pipeline.schedule(self.method).processes and self.evaluator == "assess":  # one threaded batch
+        if not pipeline.schedule(self.method).processes and self.evaluator == ASSESS:  # one threaded batch
             rows = self._quasistatic_rows(specs, clock)
         else:
             rows = [self.evaluate(spec, clock) for spec in specs]
@@ -193,10 +199,7 @@ class SampleTask:
         start, now = now, time.perf_counter()
         clock["features"] += now - start
         try:
-            if self.evaluator == "synthetic":
-                from .synthetic import synthetic_assess as assess
-            else:
-                assess = pipeline.assess
+            assess = pipeline.assess if self.evaluator == ASSESS else self.evaluator
             result = assess(terrain, self.robot, 0.0, 0.0, yaw_path, method=self.method, options=self.options)
         except TracktravError as exc:
             clock["solve"] += time.perf_counter() - now
@@ -215,6 +218,44 @@ class SampleTask:
             row[f"t_{stage}"] = float(result.timings.get(stage, math.nan))
         clock["rows"] += time.perf_counter() - now
         return row
+
+
+def check_evaluator(evaluator) -> None:
+    """``evaluator`` is ``"assess"`` or a callable that takes `tracktrav.assess`'s arguments
+    ``(terrain, robot, x, y, yaw, method=..., options=...)``; else a one-line `InputError`.
+
+    A callable crosses to the workers of the ``local`` pool (spawn: the standard pickle, by
+    reference, with this process's ``sys.path``) and of Ray (cloudpickle: by reference too, so the
+    workers must import its module; a module they cannot import can be sent by value with
+    ``ray.cloudpickle.register_pickle_by_value(module)``)."""
+    if isinstance(evaluator, str):
+        if evaluator == ASSESS:
+            return
+        hint = (" (the closed-form 'synthetic' stand-in left the library; the repository's "
+                "tests/_synthetic.py holds it as a callable)" if evaluator == "synthetic" else "")
+        raise InputError(f"unknown evaluator {evaluator!r}: pass 'assess' or a callable with tracktrav.assess's "
+                         f"signature (terrain, robot, x, y, yaw, *, method, options) -> Assessment{hint}")
+    if not callable(evaluator):
+        raise InputError(f"evaluator must be 'assess' or a callable with tracktrav.assess's signature, got "
+                         f"{type(evaluator).__name__}")
+    try:
+        signature = inspect.signature(evaluator)
+    except (TypeError, ValueError):  # a builtin without a signature: trust it
+        return
+    try:
+        signature.bind(None, None, 0.0, 0.0, 0.0, method="physics", options=None)
+    except TypeError as exc:
+        raise InputError(f"evaluator {evaluator_name(evaluator)} cannot be called as tracktrav.assess is "
+                         f"(terrain, robot, x, y, yaw, *, method, options): {exc}") from None
+
+
+def evaluator_name(evaluator) -> str:
+    """What a dataset manifest records: ``"assess"``, or the callable's ``module.qualname``."""
+    if isinstance(evaluator, str):
+        return evaluator
+    target = getattr(evaluator, "func", evaluator)  # functools.partial: its function
+    qualname = getattr(target, "__qualname__", type(target).__qualname__)
+    return f"{getattr(target, '__module__', '?')}.{qualname}"
 
 
 def column_names(robot: RobotModel) -> list[str]:

@@ -4,7 +4,13 @@ It is not a model of any robot: the chassis lies on the best-fit plane of the wi
 (pitch = -atan(tan(slope) cos(h)), roll = -atan(tan(slope) sin(h)), h the heading relative to the
 slope direction), and the "costs" are fixed smooth functions of the measured features, so the
 engines, the dataset writer and the regression can be checked against known answers in
-milliseconds, without MuJoCo.
+milliseconds, without MuJoCo. Pass `synthetic_assess` as ``evaluator=`` to `tracktrav.learn.learn`,
+`generate` or `SampleTask`.
+
+Test-only: the tests import it as ``_synthetic`` (pytest puts ``tests/`` on the path) and the
+benchmarks by putting ``tests/`` on ``sys.path``. Process pools (spawn) copy that path into their
+workers, and so does a local Ray instance; a Ray cluster elsewhere needs
+``ray.cloudpickle.register_pickle_by_value(_synthetic)`` (see `tests/test_learn_engines.py`).
 """
 
 from __future__ import annotations
@@ -13,8 +19,8 @@ import math
 
 import numpy as np
 
-from ..result import Assessment
-from .window import window_features
+from tracktrav.learn.window import window_features
+from tracktrav.result import Assessment
 
 
 def synthetic_costs(slope, roughness, heading) -> dict[str, np.ndarray]:
