@@ -41,9 +41,9 @@ def main() -> int:
         tmp = Path(tmp)
         for backend in ("opengl", "matplotlib"):
             first = render_png(stairs, robot, a, tmp / "first.png", backend=backend)
-            later = [render_png(stairs, robot, a, tmp / "s.png", backend=backend).seconds for _ in range(args.runs)]
-            stages = [stages_png(stairs, robot, a, tmp / "st.png", backend=backend).seconds for _ in range(args.runs)]
-            print(f"{backend:>10}: render 960x640 first in process {first.seconds:.3f} s, then median "
+            later = [render_png(stairs, robot, a, tmp / "s.png", backend=backend).wall_ms / 1e3 for _ in range(args.runs)]
+            stages = [stages_png(stairs, robot, a, tmp / "st.png", backend=backend).wall_ms / 1e3 for _ in range(args.runs)]
+            print(f"{backend:>10}: render 960x640 first in process {first.wall_ms / 1e3:.3f} s, then median "
                   f"{statistics.median(later):.3f} s; Fig. 4 stages (6 panels) median {statistics.median(stages):.3f} s")
         gallery = []
         for _ in range(args.runs):

@@ -193,8 +193,8 @@ def main() -> int:
                                  "/tracktrav/costmap", "tracktrav: cost map", "updates", 300)
             full.append(sec)
             print(f"cloud {k}: {len(pts)} points -> full map in {sec:.3f} s end to end (in the node: merge "
-                  f"{v.get('merge_seconds')} s, {v.get('states_solved')} states solved in {v.get('solve_seconds')} s, "
-                  f"update {v.get('update_seconds')} s, publish {v.get('publish_seconds')} s)")
+                  f"{v.get('merge_ms')} ms, {v.get('states_solved')} states solved in {v.get('solve_ms')} ms, "
+                  f"update {v.get('update_ms')} ms, publish {v.get('publish_ms')} ms)")
         rows["cloud to first full cost map"] = (full[0], statistics.median(full[1:]) if len(full) > 1 else None)
 
         moves = []
@@ -205,8 +205,8 @@ def main() -> int:
                                  "/tracktrav/costmap", "tracktrav: cost map", "updates", 120)
             moves.append(sec)
             print(f"move to x={x:g}: map in {sec:.3f} s ({v.get('cells_entered')} cells entered, "
-                  f"{v.get('states_solved')} states in {v.get('solve_seconds')} s, update {v.get('update_seconds')} s, "
-                  f"publish {v.get('publish_seconds')} s)")
+                  f"{v.get('states_solved')} states in {v.get('solve_ms')} ms, update {v.get('update_ms')} ms, "
+                  f"publish {v.get('publish_ms')} ms)")
         rows["1 m window move to updated map"] = (moves[0], statistics.median(moves))
 
         client.pub_pose.publish(client.pose(0.0, 0.0, 0.0))
@@ -218,8 +218,8 @@ def main() -> int:
                                    "tracktrav: planner", "plans", 300)
             plans.append(sec)
             print(f"goal ({gx:g}, {gy:g}): Path of {len(msg.poses)} poses in {sec:.3f} s end to end "
-                  f"({v.get('states_evaluated')} states evaluated; {v.get('plan_seconds')} s in the node, of which "
-                  f"tracktrav.plan {v.get('plan_function_seconds')} s)")
+                  f"({v.get('states_evaluated')} states evaluated; {v.get('plan_ms')} ms in the node, of which "
+                  f"tracktrav.plan {v.get('plan_function_ms')} ms)")
         rows["goal 10 m away to Path"] = (plans[0], statistics.median(plans))
 
         rng = np.random.default_rng(0)

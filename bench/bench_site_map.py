@@ -116,17 +116,17 @@ def overhead(args, robot, tmp: Path) -> None:
         empty = [s for s in run.tiles if s["states"] == 0]
         # start latency: from submit to start is queueing for all but the first wave; the first
         # wave's tiles (one per CPU) start on idle workers
-        first = sorted(run.tiles, key=lambda s: s["latency_s"])[:args.cpus]
-        start = statistics.median(s["latency_s"] for s in first)
-        read = statistics.median(s["read_s"] for s in full)
-        write = statistics.median(s["write_s"] for s in full)
-        per_state = statistics.median(s["solve_s"] / s["states"] for s in full)
+        first = sorted(run.tiles, key=lambda s: s["latency_ms"])[:args.cpus]
+        start = statistics.median(s["latency_ms"] for s in first) / 1e3  # s, as below
+        read = statistics.median(s["read_ms"] for s in full) / 1e3
+        write = statistics.median(s["write_ms"] for s in full) / 1e3
+        per_state = statistics.median(s["solve_ms"] / s["states"] for s in full) / 1e3
         cells = tile * tile
         compute = per_state * cells * args.yaws
         over = start + read + write
         rows.append((cells, over, compute, write))
         print(f"{tile:>5} {run.plan.n_tiles:>5} {cells * args.yaws:>11} {1e3 * start:>9.1f} {1e3 * read:>8.1f} "
-              f"{1e3 * write:>9.1f} {compute:>10.2f} {100 * over / compute:>10.1f} {run.seconds:>7.1f}"
+              f"{1e3 * write:>9.1f} {compute:>10.2f} {100 * over / compute:>10.1f} {run.wall_ms / 1e3:>7.1f}"
               + (f"  ({len(empty)} edge tiles with no state)" if empty else ""))
     cells = np.array([r[0] for r in rows], float)
     over = np.array([r[1] for r in rows])

@@ -31,11 +31,12 @@ def test_learn_writes_everything_and_prints_accuracy_and_timings(learnt, capsys)
     summary = json.loads((learnt / "summary.json").read_text())
     assert summary["method"] == "quasistatic" and summary["samples"] == 48 and summary["valid"] == 48
     assert set(summary["accuracy"]) >= {"G", "O", "A"}
-    stages = summary["this_run"]["stage_seconds"]  # where the time went
+    stages = summary["this_run"]["stage_ms"]  # where the time went
     assert set(stages) == {"patch", "features", "solve", "rows", "write"} and min(stages.values()) > 0
     # one worker: the stages are parts of the run's own time (and the first chunk's of the run's)
-    assert sum(stages.values()) <= summary["this_run"]["seconds"]
-    first = summary["this_run"]["first_chunk_stage_seconds"]
+    assert sum(stages.values()) <= summary["this_run"]["wall_ms"]
+    assert not [key for key in summary["this_run"] if "seconds" in key]  # one time unit: ms
+    first = summary["this_run"]["first_chunk_stage_ms"]
     assert all(0 < first[k] <= stages[k] for k in stages)
     # a rerun resumes: nothing left to evaluate, same model inputs
     code, out, err = run_cli(capsys, "learn", "--robot", "talos", "--samples", "48", "--method", "quasistatic",

@@ -226,7 +226,7 @@ def test_stored_features_are_what_predict_measures_on_the_patch(talos):
 def test_quasistatic_mosaic_rows_hold_the_patch_features_and_the_time_per_stage(talos):
     """Quasi-static samples are made and measured in mosaics (`rough_many`, one `WindowMeasurer`
     over the mosaic): the same features as each patch measured alone, to rounding."""
-    from tracktrav.learn.samples import STAGE_NAMES, STAGE_SECONDS
+    from tracktrav.learn.samples import STAGE_NAMES, STAGE_MS
 
     specs = sample_specs(np.arange(66, 72), FeatureRanges(), seed=9)  # across two mosaics
     cols = SampleTask(robot=talos, method="quasistatic")(specs)
@@ -234,5 +234,5 @@ def test_quasistatic_mosaic_rows_hold_the_patch_features_and_the_time_per_stage(
     for name in ("slope", "aspect", "roughness", "heading", "slope_inner", "roughness_inner", "heading_inner",
                  "env_pitch", "env_roll", "env_twist", "env_bulge", "yaw_path"):
         np.testing.assert_allclose(cols[name], alone[name], rtol=0, atol=1e-9, err_msg=name)
-    assert set(cols[STAGE_SECONDS]) == set(STAGE_NAMES) and all(v > 0 for v in cols[STAGE_SECONDS].values())
+    assert set(cols[STAGE_MS]) == set(STAGE_NAMES) and all(v > 0 for v in cols[STAGE_MS].values())
     assert cols["valid"].all()

@@ -175,7 +175,8 @@ def test_goal_gives_path_and_trajectory_equal_to_offline_plan(ros):
     assert np.all(np.diff(got_t) > 0)
     namespaces = {m.ns for m in markers.markers}
     assert {"footprint", "support_polygon", "flipper_angles"} <= namespaces
-    _diag(client, PLAN, lambda s: s.level == b"\x00" and "path of" in s.message, 30, "planner OK")
+    v = _values(_diag(client, PLAN, lambda s: s.level == b"\x00" and "path of" in s.message, 30, "planner OK"))
+    assert float(v["plan_function_ms"]) <= float(v["plan_ms"]) + 0.1  # both ms (printed to 0.1), one inside the other
 
 
 @pytest.mark.slow
@@ -196,6 +197,8 @@ def test_one_metre_move_resolves_only_new_cells(ros):
     assert int(v["cells_entered"]) == shift * n
     assert int(v["cells_changed"]) == 0
     assert int(v["states_solved"]) == shift * n * YAWS
+    assert not [key for key in v if key.endswith("_seconds")]  # every time in ms
+    assert float(v["solve_ms"]) <= float(v["update_ms"]) + 0.1  # the update holds the solve (printed to 0.1 ms)
     after = CostMap.load(rec / "costmap.npz")
     # the overlap: cells [shift, n) of the old window are cells [0, n - shift) of the new one
     r0, c0 = np.argwhere(after.fits)[0]  # the window's first cell (after the padding)

@@ -46,7 +46,7 @@ def map_tiled(terrain_path, robot_name, output, *, yaws, stride, method, workers
     states = sum(t["states"] for t in run.tiles)
     typer.echo(f"{'wrote' if to_store else 'solved'} {store}: {rows} x {cols} cells x {yaws} yaws ({robot.name}, "
                f"{method}, {engine}); {plan.n_tiles} tiles of {plan.tile} cells (halo {plan.halo} DEM cells): "
-               f"{run.solved} solved now ({states} states in {run.seconds:.1f} s), {run.skipped} already done")
+               f"{run.solved} solved now ({states} states in {run.wall_ms / 1e3:.1f} s), {run.skipped} already done")
     site = run.open()
     if to_store:
         if png:

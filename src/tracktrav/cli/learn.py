@@ -152,8 +152,8 @@ def _print_learn_report(console, result, samples: int, levels: tuple[float, floa
     from ..learn.calibration import band_label
 
     s = result.stats
-    rate = (f" in {s.seconds:.1f} s, {s.samples_per_s:.1f} samples/s; after the first chunk's warm-up of "
-            f"{s.first_chunk_seconds:.1f} s: {s.steady_samples_per_s:.1f} samples/s") if s.written else ""
+    rate = (f" in {s.wall_ms / 1e3:.1f} s, {s.samples_per_s:.1f} samples/s; after the first chunk's warm-up of "
+            f"{s.first_chunk_ms / 1e3:.1f} s: {s.steady_samples_per_s:.1f} samples/s") if s.written else ""
     console.print(f"samples: {samples} ({s.existing} already there, {s.written} evaluated now{rate})")
     for line in report.stage_lines(s) if s.written else []:
         console.print("  " + line, highlight=False)
@@ -161,7 +161,7 @@ def _print_learn_report(console, result, samples: int, levels: tuple[float, floa
                   f"slid off the patch {result.summary['tipped']} (left out of the cost fits)")
     ceiling = result.summary["noise_ceiling"]
     note = (f"; ceiling = 1 - E[Var | slope, roughness, heading] / Var from {ceiling['groups']} groups of "
-            f"{ceiling['replicates']} patches, {ceiling['seconds']:.1f} s") if ceiling else ""
+            f"{ceiling['replicates']} patches, {ceiling['wall_ms'] / 1e3:.1f} s") if ceiling else ""
     console.print(f"held-out accuracy (R2 beside the noise ceiling, MAE{note}):", highlight=False)
     for line in report.accuracy_lines(result.model.metrics):
         console.print("  " + line, highlight=False)
@@ -244,7 +244,7 @@ def _predict_map(terrain_path, model_file, robot, output, yaws, stride, compare,
 
     inside = int(np.nansum(cm.layers["in_range"]))
     summary = {"output": str(output), "robot": model.robot_name, "cells": list(cm.shape), "yaws": cm.n_yaw,
-               "states": states, "valid": valid, "in_range": inside, "seconds": seconds,
+               "states": states, "valid": valid, "in_range": inside, "wall_ms": 1e3 * seconds,
                "states_per_s": states / seconds if seconds > 0 else None}
     if solver is not None:
         summary["compare"] = {"map": str(compare), "targets": compare_maps(cm, solver)}

@@ -66,7 +66,7 @@ def register(app: typer.Typer) -> None:
         picture = draw(dem, model, result, output, view=view, backend=backend)
         if picture.fallback_reason:
             typer.echo(f"note: {picture.fallback_reason}; drawn with matplotlib instead", err=True)
-        typer.echo(f"wrote {picture.path} ({picture.backend}, {picture.seconds:.2f} s)")
+        typer.echo(f"wrote {picture.path} ({picture.backend}, {picture.wall_ms / 1e3:.2f} s)")
         if convergence is not None:
             from ..viz.convergence import convergence_png
 

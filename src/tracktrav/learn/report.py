@@ -52,10 +52,10 @@ STAGE_WORDS = {"patch": "patch generation", "features": "features", "solve": "so
 
 
 def stage_lines(stats) -> list[str]:
-    """Where a `generate` run's time went (`run.GenerateStats`): seconds per stage, and ms per sample
-    after the first chunk (its warm-up apart); worker stages summed over the workers, writing in
-    the main process."""
-    total = ", ".join(f"{STAGE_WORDS.get(k, k)} {v:.2f}" for k, v in stats.stage_seconds.items())
+    """Where a `generate` run's time went (`run.GenerateStats`): seconds per stage (printed so; the
+    stats hold ms), and ms per sample after the first chunk (its warm-up apart); worker stages
+    summed over the workers, writing in the main process."""
+    total = ", ".join(f"{STAGE_WORDS.get(k, k)} {v / 1e3:.2f}" for k, v in stats.stage_ms.items())
     lines = [f"time per stage, s (workers summed): {total}"]
     steady = stats.steady_stage_ms
     if steady:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from ..errors import InputError
 from ..options import AssessOptions
 from ..pipeline import SCHEDULES
@@ -29,7 +30,7 @@ from .figure import MobilityFigure, mobility_figure
 from .calibration import BAND_LEVELS, check_band_levels
 from .fit import fit_model
 from .model import MobilityModel
-from .samples import ASSESS, STAGE_NAMES, STAGE_SECONDS, SampleTask, evaluator_name
+from .samples import ASSESS, STAGE_MS, STAGE_NAMES, SampleTask, evaluator_name
 from .window import envelope_geometry
 
 DEFAULT_SAMPLES = 5000
@@ -77,41 +78,50 @@ def check_resolution(resolution, robot: RobotModel, chunk_size: int, options: As
 
 @dataclass
 class GenerateStats:
-    """What one `generate` call did: samples requested, already there, written now, seconds.
+    """What one `generate` call did: samples requested, already there, written now, and where the
+    time went, in ms.
 
-    ``seconds`` runs from the engine being up to the last chunk written; ``first_chunk_seconds`` and
+    ``wall_ms`` runs from the engine being up to the last chunk written; ``first_chunk_ms`` and
     ``first_chunk`` (samples) tell the warm-up (worker start, imports, JIT) apart from the steady rate.
-    ``stage_seconds``: where the time went, {"patch", "features", "solve", "rows": seconds summed over
-    the workers (`samples.STAGE_NAMES`), "write": seconds this process spent writing chunks};
-    ``first_chunk_stage_seconds`` the same for the first chunk alone (it holds the warm-up).
+    ``stage_ms``: where the time went, {"patch", "features", "solve", "rows": ms summed over the
+    workers (`samples.STAGE_NAMES`), "write": ms this process spent writing chunks};
+    ``first_chunk_stage_ms`` the same for the first chunk alone (it holds the warm-up).
+    ``seconds``, ``first_chunk_seconds``, ``stage_seconds`` and ``first_chunk_stage_seconds``, the
+    same in seconds, are deprecated aliases for one release.
     """
 
     requested: int
     existing: int
     written: int
-    seconds: float
+    wall_ms: float
     first_chunk: int = 0
-    first_chunk_seconds: float = 0.0
-    stage_seconds: dict = field(default_factory=lambda: dict.fromkeys((*STAGE_NAMES, "write"), 0.0))
-    first_chunk_stage_seconds: dict = field(default_factory=dict)
+    first_chunk_ms: float = 0.0
+    stage_ms: dict = field(default_factory=lambda: dict.fromkeys((*STAGE_NAMES, "write"), 0.0))
+    first_chunk_stage_ms: dict = field(default_factory=dict)
 
     @property
     def steady_stage_ms(self) -> dict:
         """Milliseconds per sample of each stage after the first chunk ({} with a single chunk)."""
         rest = self.written - self.first_chunk
-        if rest <= 0 or not self.first_chunk_stage_seconds:
+        if rest <= 0 or not self.first_chunk_stage_ms:
             return {}
-        return {k: 1e3 * (v - self.first_chunk_stage_seconds.get(k, 0.0)) / rest for k, v in self.stage_seconds.items()}
+        return {k: (v - self.first_chunk_stage_ms.get(k, 0.0)) / rest for k, v in self.stage_ms.items()}
 
     @property
     def samples_per_s(self) -> float:
-        return self.written / self.seconds if self.seconds > 0 else float("nan")
+        return 1e3 * self.written / self.wall_ms if self.wall_ms > 0 else float("nan")
 
     @property
     def steady_samples_per_s(self) -> float:
         """Rate after the first chunk (NaN with a single chunk)."""
-        rest, dt = self.written - self.first_chunk, self.seconds - self.first_chunk_seconds
-        return rest / dt if rest > 0 and dt > 0 else float("nan")
+        rest, dt = self.written - self.first_chunk, self.wall_ms - self.first_chunk_ms
+        return 1e3 * rest / dt if rest > 0 and dt > 0 else float("nan")
+
+
+for _old, _new in (("seconds", "wall_ms"), ("first_chunk_seconds", "first_chunk_ms"), ("stage_seconds", "stage_ms"),
+                   ("first_chunk_stage_seconds", "first_chunk_stage_ms")):
+    renamed_field(GenerateStats, _old, _new, "one time unit: milliseconds", scale=1e-3)
+del _old, _new
 
 
 def generate(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, method: str = "physics",
@@ -190,18 +200,18 @@ def _generate_locked(out_dir, manifest, task, samples, ranges, sampler, seed, ch
     with make_engine(engine, workers, address) as runner:
         start = time.perf_counter()
         for columns in runner.map_chunks(task, chunks):
-            for stage, seconds in columns.pop(STAGE_SECONDS, {}).items():
-                stats.stage_seconds[stage] += seconds
+            for stage, ms in columns.pop(STAGE_MS, {}).items():
+                stats.stage_ms[stage] += ms
             written = time.perf_counter()
             folder.write_chunk(columns)
-            stats.stage_seconds["write"] += time.perf_counter() - written
+            stats.stage_ms["write"] += 1e3 * (time.perf_counter() - written)
             stats.written += len(columns["index"])
             if not stats.first_chunk:
-                stats.first_chunk, stats.first_chunk_seconds = stats.written, time.perf_counter() - start
-                stats.first_chunk_stage_seconds = dict(stats.stage_seconds)
+                stats.first_chunk, stats.first_chunk_ms = stats.written, 1e3 * (time.perf_counter() - start)
+                stats.first_chunk_stage_ms = dict(stats.stage_ms)
             if progress:
                 progress(existing + stats.written, samples)
-        stats.seconds = time.perf_counter() - start
+        stats.wall_ms = 1e3 * (time.perf_counter() - start)
     return folder, stats
 
 
@@ -255,7 +265,7 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
         start = time.perf_counter()
         per_target = measure_noise_ceiling(task, m.ranges, ceiling_groups, ceiling_replicates, seed=m.seed)
         ceiling = {"groups": int(ceiling_groups), "replicates": int(ceiling_replicates),
-                   "seconds": time.perf_counter() - start, "targets": per_target}
+                   "wall_ms": 1e3 * (time.perf_counter() - start), "targets": per_target}
         for name, metric in model.metrics.items():
             metric["ceiling"] = per_target.get(name, {}).get("ceiling")
             metric["ceiling_se"] = per_target.get(name, {}).get("ceiling_se")
@@ -266,12 +276,12 @@ def learn(robot: RobotModel, out_dir, samples: int = DEFAULT_SAMPLES, *, figure:
                "valid": int(np.asarray(columns["valid"], bool).sum()),
                "converged": int(np.asarray(columns["converged"], bool).sum()),
                "tipped": int(model.info.get("n_tipped", 0)),
-               "this_run": {"written": stats.written, "existing": stats.existing, "seconds": stats.seconds,
+               "this_run": {"written": stats.written, "existing": stats.existing, "wall_ms": stats.wall_ms,
                             "samples_per_s": stats.samples_per_s,
                             "steady_samples_per_s": stats.steady_samples_per_s,
-                            "first_chunk_seconds": stats.first_chunk_seconds,
-                            "stage_seconds": stats.stage_seconds,
-                            "first_chunk_stage_seconds": stats.first_chunk_stage_seconds,
+                            "first_chunk_ms": stats.first_chunk_ms,
+                            "stage_ms": stats.stage_ms,
+                            "first_chunk_stage_ms": stats.first_chunk_stage_ms,
                             "steady_stage_ms_per_sample": stats.steady_stage_ms},
                "accuracy": model.metrics, "band_levels": list(band_levels),
                "noise_ceiling": ceiling, "timings_ms": timings, "machine": report.machine()}

@@ -36,9 +36,9 @@ POSE = ("x", "y", "z", "roll", "pitch", "yaw", "dx", "dy", "dyaw")
 #: Quasi-static samples are assessed in mosaics of MOSAIC_SIDE x MOSAIC_SIDE patches.
 MOSAIC_SIDE = 8
 
-#: Key of the per-stage seconds a `SampleTask` call adds to its columns (not a dataset column):
-#: {"patch", "features", "solve", "rows": seconds spent by the worker}.
-STAGE_SECONDS = "_stage_seconds"
+#: Key of the per-stage times a `SampleTask` call adds to its columns (not a dataset column):
+#: {"patch", "features", "solve", "rows": milliseconds spent by the worker}.
+STAGE_MS = "_stage_ms"
 STAGE_NAMES = ("patch", "features", "solve", "rows")
 
 
@@ -83,7 +83,7 @@ class SampleTask:
     def __call__(self, specs: list[SampleSpec]) -> dict[str, np.ndarray]:
         """Evaluate ``specs`` in order; a sample that fails is a row with valid = False and its reason.
 
-        The columns also hold `STAGE_SECONDS`: the seconds this call spent per stage."""
+        The columns also hold `STAGE_MS`: the milliseconds this call spent per stage."""
         clock = dict.fromkeys(STAGE_NAMES, 0.0)
         if not pipeline.schedule(self.method).processes and self.evaluator == ASSESS:  # one threaded batch
             rows = self._quasistatic_rows(specs, clock)
@@ -91,8 +91,8 @@ class SampleTask:
             rows = [self.evaluate(spec, clock) for spec in specs]
         start = time.perf_counter()
         columns = rows_to_columns(rows, self.columns)
-        clock["rows"] += time.perf_counter() - start
-        columns[STAGE_SECONDS] = clock
+        clock["rows"] += 1e3 * (time.perf_counter() - start)
+        columns[STAGE_MS] = clock
         return columns
 
     def _features_rows(self, specs: list[SampleSpec], terrain, x, y) -> list[dict]:
@@ -157,15 +157,15 @@ class SampleTask:
             x0 = (tile_rc[:, 1] * n + half) * self.resolution
             y0 = (tile_rc[:, 0] * n + half) * self.resolution
             now = time.perf_counter()
-            clock["patch"] += now - start
+            clock["patch"] += 1e3 * (now - start)
             for spec, row in zip(group, self._features_rows(group, mosaic, x0, y0)):
                 rows[spec.index] = row
             states = np.column_stack([x0, y0, [rows[spec.index]["yaw_path"] for spec in group]])
             start, now = now, time.perf_counter()
-            clock["features"] += now - start
+            clock["features"] += 1e3 * (now - start)
             batch = pipeline.assess_many(mosaic, self.robot, states, method="quasistatic", options=self.options)
             start, now = now, time.perf_counter()
-            clock["solve"] += now - start
+            clock["solve"] += 1e3 * (now - start)
             for k, spec in enumerate(group):
                 row = rows[spec.index]
                 if not batch.valid[k]:
@@ -184,29 +184,29 @@ class SampleTask:
                 for stage in STAGES:
                     values = batch.timings.get(stage)
                     row[f"t_{stage}"] = float(values[k]) if values is not None else math.nan
-            clock["rows"] += time.perf_counter() - now
+            clock["rows"] += 1e3 * (time.perf_counter() - now)
         return [rows[spec.index] for spec in specs]
 
     def evaluate(self, spec: SampleSpec, clock: dict | None = None) -> dict:
-        """One sample -> one row (dict column -> value); adds its seconds per stage to ``clock``."""
+        """One sample -> one row (dict column -> value); adds its milliseconds per stage to ``clock``."""
         clock = dict.fromkeys(STAGE_NAMES, 0.0) if clock is None else clock
         start = time.perf_counter()
         terrain = make_patch(spec, self.half_size, self.resolution)
         now = time.perf_counter()
-        clock["patch"] += now - start
+        clock["patch"] += 1e3 * (now - start)
         row = self._features_row(spec, terrain)
         yaw_path = row["yaw_path"]
         start, now = now, time.perf_counter()
-        clock["features"] += now - start
+        clock["features"] += 1e3 * (now - start)
         try:
             assess = pipeline.assess if self.evaluator == ASSESS else self.evaluator
             result = assess(terrain, self.robot, 0.0, 0.0, yaw_path, method=self.method, options=self.options)
         except TracktravError as exc:
-            clock["solve"] += time.perf_counter() - now
+            clock["solve"] += 1e3 * (time.perf_counter() - now)
             row.update(valid=False, reason=str(exc).splitlines()[0][:300], converged=False, steps=0)
             return row
         start, now = now, time.perf_counter()
-        clock["solve"] += now - start
+        clock["solve"] += 1e3 * (now - start)
         for name in POSE + ("G", "O", "A"):
             row[name] = float(getattr(result, name))
         for name, angle in zip(result.flipper_names, result.flipper_angles):
@@ -216,7 +216,7 @@ class SampleTask:
         row.update(valid=True, reason="", converged=bool(result.converged), steps=int(result.steps))
         for stage in STAGES:
             row[f"t_{stage}"] = float(result.timings.get(stage, math.nan))
-        clock["rows"] += time.perf_counter() - now
+        clock["rows"] += 1e3 * (time.perf_counter() - now)
         return row
 
 
@@ -289,11 +289,11 @@ def rows_to_columns(rows: list[dict], columns: list[str]) -> dict[str, np.ndarra
 
 
 def concat_columns(parts: list[dict[str, np.ndarray]], columns: list[str]) -> dict[str, np.ndarray]:
-    """Concatenate column tables in order; their `STAGE_SECONDS`, where present, are summed."""
+    """Concatenate column tables in order; their `STAGE_MS`, where present, are summed."""
     if not parts:
         return rows_to_columns([], columns)
     out = {name: np.concatenate([p[name] for p in parts]) for name in columns}
-    clocks = [p[STAGE_SECONDS] for p in parts if STAGE_SECONDS in p]
+    clocks = [p[STAGE_MS] for p in parts if STAGE_MS in p]
     if clocks:
-        out[STAGE_SECONDS] = {k: sum(c.get(k, 0.0) for c in clocks) for k in STAGE_NAMES}
+        out[STAGE_MS] = {k: sum(c.get(k, 0.0) for c in clocks) for k in STAGE_NAMES}
     return out

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._checks import check_method
+from .._deprecated import renamed_field
 from ..errors import InputError, require
 from ..options import AssessOptions, check_options
 from ..progress import ProgressBar
@@ -86,8 +87,8 @@ def solve_tile(task: TileTask, source, tile: Tile) -> dict:
     Returns
     -------
     dict: ``layers`` {name: (n_yaw, tile rows, tile cols)}, ``valid``, ``reason_code`` (indices into
-    ``reasons``, this tile's own list), ``fits`` (tile rows, tile cols), ``states``, and timings in s:
-    ``read_s`` (window read), ``solve_s`` (`assess_many` and the copy into layers), ``task_s``;
+    ``reasons``, this tile's own list), ``fits`` (tile rows, tile cols), ``states``, and timings in ms:
+    ``read_ms`` (window read), ``solve_ms`` (`assess_many` and the copy into layers), ``task_ms``;
     ``started`` (time.time() at the start), ``pid``, ``peak_rss_mb`` (the process's peak so far).
     """
     t0, started = time.perf_counter(), time.time()
@@ -101,24 +102,24 @@ def solve_tile(task: TileTask, source, tile: Tile) -> dict:
     valid = np.zeros((n_yaw, rows, cols), bool)
     reason_code = np.where(fits, 0, 1)[None].repeat(n_yaw, axis=0).astype(np.int16)
     reasons = [REASON_VALID, REASON_NO_FIT]
-    read_s = solve_s = 0.0
+    read_ms = solve_ms = 0.0
     n_states = 0
     if tile.n_fit:
         heights = source.read(tile.window)
         terrain = window_terrain(heights, task.geometry, tile.window)
         del heights
         t1 = time.perf_counter()
-        read_s = t1 - t0
+        read_ms = 1e3 * (t1 - t0)
         states = tile_states(task.grid, tile, task.yaws)
         n_states = len(states)
         batch = assess_many(terrain, task.robot, states, method=task.method, options=task.options,
                                  workers=task.workers)
         _store(batch, (fr0 - r0, fr1 - r0), (fc0 - c0, fc1 - c0), n_yaw, task.robot, layers, valid, reason_code,
                reasons, {r: i for i, r in enumerate(reasons)})
-        solve_s = time.perf_counter() - t1
+        solve_ms = 1e3 * (time.perf_counter() - t1)
     return {"index": tile.index, "layers": layers, "valid": valid, "reason_code": reason_code, "reasons": reasons,
-            "fits": fits, "states": n_states, "read_s": read_s, "solve_s": solve_s,
-            "task_s": time.perf_counter() - t0, "started": started, "pid": os.getpid(),
+            "fits": fits, "states": n_states, "read_ms": read_ms, "solve_ms": solve_ms,
+            "task_ms": 1e3 * (time.perf_counter() - t0), "started": started, "pid": os.getpid(),
             "peak_rss_mb": _peak_rss_mb()}
 
 
@@ -140,9 +141,10 @@ class SiteRun:
     Attributes
     ----------
     path : the store. plan : the tiles. skipped : tiles already in the store at the start.
-    tiles : one dict per tile solved by this run: ``index``, ``states``, ``read_s``, ``solve_s``,
-        ``task_s``, ``write_s`` (driver, s), ``latency_s`` (submit to task start, s), ``pid``,
-        ``peak_rss_mb``. seconds : wall time of the run. engine : its name. cpus : CPUs it used.
+    tiles : one dict per tile solved by this run: ``index``, ``states``, ``read_ms``, ``solve_ms``,
+        ``task_ms``, ``write_ms`` (driver), ``latency_ms`` (submit to task start), ``pid``,
+        ``peak_rss_mb``; times in ms. wall_ms : wall time of the run, ms (``seconds``, the same in
+        s, is a deprecated alias for one release). engine : its name. cpus : CPUs it used.
     """
 
     path: str
@@ -151,7 +153,7 @@ class SiteRun:
     cpus: int
     skipped: int = 0
     tiles: list = field(default_factory=list)
-    seconds: float = 0.0
+    wall_ms: float = 0.0
 
     @property
     def solved(self) -> int:
@@ -159,6 +161,9 @@ class SiteRun:
 
     def open(self) -> SiteMap:
         return SiteMap(self.path)
+
+
+renamed_field(SiteRun, "seconds", "wall_ms", "one time unit: milliseconds", scale=1e-3)
 
 
 def check_engine(engine: str, address) -> str:
@@ -262,7 +267,7 @@ def site_map(dem, robot: RobotModel, *, store, yaws: int = 16, stride: int = 1, 
                 for t, result, submitted in runner.run(task, source, todo):
                     _record(run, out, t, result, submitted)
                     bar.update(1)
-        run.seconds = time.perf_counter() - start
+        run.wall_ms = 1e3 * (time.perf_counter() - start)
         return run
     finally:
         if runner is not None:
@@ -284,9 +289,9 @@ def _select(plan: TilePlan, only) -> list[Tile]:
 def _record(run: SiteRun, store: SiteStore, tile: Tile, result: dict, submitted: float) -> None:
     t0 = time.perf_counter()
     store.write_tile(tile, result)
-    stats = {k: result[k] for k in ("index", "states", "read_s", "solve_s", "task_s", "pid", "peak_rss_mb")}
-    stats["write_s"] = time.perf_counter() - t0
-    stats["latency_s"] = max(0.0, result["started"] - submitted)
+    stats = {k: result[k] for k in ("index", "states", "read_ms", "solve_ms", "task_ms", "pid", "peak_rss_mb")}
+    stats["write_ms"] = 1e3 * (time.perf_counter() - t0)
+    stats["latency_ms"] = 1e3 * max(0.0, result["started"] - submitted)
     run.tiles.append(stats)
 
 

@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from ..options import AssessOptions
 from ..robot.model import RobotModel
 from ..status import Status
@@ -89,7 +90,8 @@ class StateEvaluator:
     Attributes
     ----------
     evaluated : states handed to the stabiliser. hits : lookups answered by the cache.
-    batches : stabiliser calls. seconds : wall time inside the stabiliser.
+    batches : stabiliser calls. solver_ms : wall time inside the stabiliser, ms (``seconds``, the
+    same in seconds, is a deprecated alias for one release).
     traversable, rate, G, O, A : per stored row (see `rows`); pose (x, y, z, roll, pitch, yaw),
     flipper_angles, bogie_angles, flipper_in_contact : the names of `tracktrav.result.BatchAssessment`.
     status, reason : lists per row.
@@ -108,7 +110,7 @@ class StateEvaluator:
         self.n_yaw_keys = n_yaw * _YAW_SUB
         self.cache: dict = {}
         self.evaluated = self.hits = self.batches = 0
-        self.seconds = 0.0
+        self.solver_ms = 0.0
         nf, nb = robot.n_flippers, len(robot.bogie_tracks)
         self._cap = 0
         self._n = 0
@@ -178,7 +180,7 @@ class StateEvaluator:
         pose = np.column_stack([b.x, b.y, b.z, b.roll, b.pitch, b.yaw])
         flippers, bogies, in_contact = b.flipper_angles, b.bogie_angles, b.flipper_in_contact
         G, O, A, status, reason, contacts = b.G, b.O, b.A, b.status, b.reason, b.contacts  # noqa: E741
-        self.seconds += time.perf_counter() - t0
+        self.solver_ms += 1e3 * (time.perf_counter() - t0)
         self.batches += 1
         self.evaluated += len(states)
         status, reason = list(status), list(reason)
@@ -212,3 +214,6 @@ class StateEvaluator:
         self.status.extend(status)
         self.reason.extend(reason)
         self._n = lo + n
+
+
+renamed_field(StateEvaluator, "seconds", "solver_ms", "one time unit: milliseconds", scale=1e-3)

@@ -150,37 +150,37 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
         terrain, robot, method, options, weights, start, goal, heuristic_weight, max_states, smooth, a_limit)
     lattice, step, sample_step, arc_turns, spin_turns = _lattice(terrain, start, cells, headings, step, sample_step,
                                                                  arc_turns, spin_turns, reverse)
-    timings["lattice"] = time.perf_counter() - t0
+    timings["lattice"] = _ms(t0)
 
     t1 = time.perf_counter()
     ends, passable, tall, tall_reason, h = _passable_and_heuristic(terrain, robot, lattice, start, goal, w, options)
     (i0, j0), (gi, gj) = ends
-    timings["heuristic"] = time.perf_counter() - t1
+    timings["heuristic"] = _ms(t1)
 
     t2 = time.perf_counter()
     evaluator = StateEvaluator(terrain, robot, method, options, w, lattice.first, lattice.yaw0, headings, workers,
                                a_limit, tall, tall_reason)
     goal_k = _check_ends(evaluator, lattice, start, goal, (gi, gj), headings)
-    timings["checks"] = time.perf_counter() - t2
+    timings["checks"] = _ms(t2)
 
-    solver_before = evaluator.seconds
+    solver_before = evaluator.solver_ms
     continuity = {"wheel": smallest_wheel(robot), "d_min": terrain.resolution / 2}
     fan_list = fans(lattice, w, robot.reach)
     result = astar(lattice, evaluator, fan_list, (i0, j0, 0), (gi, gj), goal_k, passable, h,
                    heuristic_weight=heuristic_weight, max_states=max_states, continuity=continuity)
-    timings["search"] = result.seconds
-    timings["solver"] = evaluator.seconds - solver_before
+    timings["search"] = result.wall_ms
+    timings["solver"] = evaluator.solver_ms - solver_before
     searched_cost = result.cost
     if smooth and result.found:
         t_s = time.perf_counter()
         result.edges, result.cost = shortcut(lattice, evaluator, fan_list, result.edges, goal_k is None, continuity,
                                                passable)
-        timings["smooth"] = time.perf_counter() - t_s
+        timings["smooth"] = _ms(t_s)
 
     t3 = time.perf_counter()
     path = _path_from(result, lattice, evaluator, robot, method, start, goal, w, result.found)
-    timings["path"] = time.perf_counter() - t3
-    timings["total"] = time.perf_counter() - t0
+    timings["path"] = _ms(t3)
+    timings["total"] = _ms(t0)
     path.lattice = {"spacing": lattice.spacing, "cells": lattice.cells, "headings": headings, "step": float(step),
                     "sample_step": float(sample_step), "arc_turns": list(arc_turns), "spin_turns": list(spin_turns),
                     "reverse": bool(reverse), "heuristic_weight": heuristic_weight, "a_limit": a_limit,
@@ -190,11 +190,16 @@ def plan(terrain: Terrain, robot: RobotModel, start, goal, *, method: str = "qua
                   "expanded": int(len(result.expanded)), "pushed": int(result.pushes),
                   "searched_cost": float(searched_cost),
                   # one time unit in every result: ms; "seconds" is the deprecated copy, for one release
-                  "timings_ms": {k: float(v) * 1e3 for k, v in timings.items()},
-                  "seconds": {k: float(v) for k, v in timings.items()}}
+                  "timings_ms": {k: float(v) for k, v in timings.items()},
+                  "seconds": {k: float(v) / 1e3 for k, v in timings.items()}}
     if log is not None:
         log(stats_line(path))
     return path
+
+
+def _ms(t0: float) -> float:
+    """Milliseconds since ``t0`` (a `time.perf_counter` reading)."""
+    return 1e3 * (time.perf_counter() - t0)
 
 
 def _lattice(terrain, start, cells, headings, step, sample_step, arc_turns, spin_turns, reverse):

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from .continuity import continuous
 from .evaluate import StateEvaluator
 from .lattice import Lattice
@@ -68,7 +69,8 @@ class SearchResult:
     edges : [(node, move index)] from the start to the goal: the move taken out of each node.
     cost : the path's cost.
     expanded : ndarray (E,) of expanded node ids. pushes : nodes put on the open list.
-    seconds : wall time of the search (the stabiliser's share is in the evaluator).
+    wall_ms : wall time of the search, ms (the stabiliser's share is the evaluator's ``solver_ms``);
+        ``seconds`` is its deprecated alias in seconds, for one release.
     """
 
     found: bool
@@ -77,7 +79,10 @@ class SearchResult:
     cost: float
     expanded: np.ndarray
     pushes: int
-    seconds: float
+    wall_ms: float
+
+
+renamed_field(SearchResult, "seconds", "wall_ms", "one time unit: milliseconds", scale=1e-3)
 
 
 def _evaluate(lattice, evaluator, fan_list, entries, row_of, continuity):
@@ -189,7 +194,7 @@ def astar(lattice: Lattice, evaluator: StateEvaluator, fan_list: list[Fan], star
                 edges.append((int(parent[node]), int(via[node])))
                 node = int(parent[node])
             return SearchResult(True, "", edges[::-1], float(g[s]), np.array(expanded, np.int64), pushes,
-                                time.perf_counter() - t0)
+                                1e3 * (time.perf_counter() - t0))
         expanded.append(s)
         fan = fan_list[k]
         ti, tj = i + fan.di, j + fan.dj
@@ -212,4 +217,4 @@ def astar(lattice: Lattice, evaluator: StateEvaluator, fan_list: list[Fan], star
     else:
         reason = "every state reachable from the start was explored without reaching the goal"
     return SearchResult(False, reason, [], float("inf"), np.array(expanded, np.int64), pushes,
-                        time.perf_counter() - t0)
+                        1e3 * (time.perf_counter() - t0))

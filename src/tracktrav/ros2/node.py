@@ -137,7 +137,7 @@ class TracktravNode(Node):
         self._wake_map = threading.Event()
         self._wake_terrain = threading.Event()
         self._changes: list = []  # (changed cells, start) of the clouds merged since the last map update
-        self._newest_cloud = None  # (stamp, receive time, merge seconds) of the newest of them
+        self._newest_cloud = None  # (stamp, receive time, merge ms) of the newest of them
         self._wake_plan = threading.Event()
         self._stop = threading.Event()
         self._clouds: collections.deque = collections.deque()
@@ -264,7 +264,7 @@ class TracktravNode(Node):
                 if merged is not None and merged[0].any():  # a cloud that changed no height needs no update
                     with self._lock:
                         self._changes.append(merged)
-                        self._newest_cloud = (msg.header.stamp, received, time.perf_counter() - t0)
+                        self._newest_cloud = (msg.header.stamp, received, 1e3 * (time.perf_counter() - t0))
                     self._wake_map.set()
 
     def _map_loop(self) -> None:
@@ -292,7 +292,7 @@ class TracktravNode(Node):
                 self.st_map.values["states_solved_ahead"] = self.counts["states_ahead"]
                 self.st_map.values["cells_unsolved"] = self.rolling.unsolved()
                 continue
-            stamp, t_in, merge_seconds = newest if newest is not None and changes else (pose[3], None, None)
+            stamp, t_in, merge_ms = newest if newest is not None and changes else (pose[3], None, None)
             centre = new_centre
             t_solve = time.perf_counter()
             with self._world_lock:
@@ -301,17 +301,17 @@ class TracktravNode(Node):
             t_publish = time.perf_counter()
             self._publish_costmap(stamp)
             t_end = time.perf_counter()
-            rate = report.states / report.seconds if report.seconds > 0 else float("nan")
+            rate = 1e3 * report.states / report.wall_ms if report.wall_ms > 0 else float("nan")
             counts = " ".join(f"{k}={v}" for k, v in sorted(report.status_counts.items()))
             self.counts["map_updates"] += 1
-            self.st_map.set("OK", f"{report.states} states solved in {report.seconds:.3f} s", states_solved=report.states,
-                            solve_seconds=f"{report.seconds:.4f}", states_per_second=f"{rate:.0f}",
+            self.st_map.set("OK", f"{report.states} states solved in {report.wall_ms / 1e3:.3f} s",
+                            states_solved=report.states, solve_ms=f"{report.wall_ms:.1f}", states_per_second=f"{rate:.0f}",
                             cells_entered=report.cells_entered, cells_changed=report.cells_changed,
                             status_counts=counts or "-", updates=self.counts["map_updates"],
                             clouds_in_update=len(changes), cells_unsolved=self.rolling.unsolved(),
-                            merge_seconds=f"{merge_seconds:.4f}" if merge_seconds is not None else "-",
-                            update_seconds=f"{t_publish - t_solve:.4f}", publish_seconds=f"{t_end - t_publish:.4f}",
-                            cloud_to_map_seconds=f"{t_end - t_in:.4f}" if t_in else "-")
+                            merge_ms=f"{merge_ms:.1f}" if merge_ms is not None else "-",
+                            update_ms=f"{1e3 * (t_publish - t_solve):.1f}", publish_ms=f"{1e3 * (t_end - t_publish):.1f}",
+                            cloud_to_map_ms=f"{1e3 * (t_end - t_in):.1f}" if t_in else "-")
 
     def _merge_cloud(self, msg):
         from ..terrain.io.importer import points_to_dem
@@ -435,9 +435,9 @@ class TracktravNode(Node):
         self.pub_markers.publish(M.markers(path, self.robot, polygons, self.frame, stamp))
         self.counts["plans"] += 1
         self.st_plan.set("OK", f"path of {path.length:.2f} m, {len(path)} waypoints in {seconds:.3f} s",
-                         plans=self.counts["plans"], plan_seconds=f"{seconds:.4f}",
+                         plans=self.counts["plans"], plan_ms=f"{1e3 * seconds:.1f}",
                          states_evaluated=stats.get("states_evaluated", "-"),
-                         plan_function_seconds=f"{stats.get('seconds', {}).get('total', float('nan')):.4f}",
+                         plan_function_ms=f"{stats.get('timings_ms', {}).get('total', float('nan')):.1f}",
                          plans_cancelled=self.counts["plans_cancelled"])
 
     @staticmethod

@@ -32,6 +32,7 @@ import numpy as np
 from scipy import ndimage
 
 from .._checks import check_memory
+from .._deprecated import renamed_field
 from ..maps.costmap import COST_LAYERS, POSE_LAYERS, REASON_NO_FIT, REASON_VALID, CostMap, flipper_layer, layer_names
 from ..maps.grid import map_grid, margin_cells, yaw_headings
 from ..options import AssessOptions
@@ -104,8 +105,11 @@ class SolveReport:
     states: int  # states solved
     cells_entered: int  # map cells that entered the window (a move)
     cells_changed: int  # map cells whose footprint neighbourhood changed (clouds), not entered
-    seconds: float  # the solve's wall time
+    wall_ms: float  # the solve's wall time, ms (``seconds``: its deprecated alias in s, for one release)
     status_counts: dict  # status -> number among the solved states
+
+
+renamed_field(SolveReport, "seconds", "wall_ms", "one time unit: milliseconds", scale=1e-3)
 
 
 class RollingCostMap:
@@ -250,7 +254,7 @@ class RollingCostMap:
                 counts[s] = counts.get(s, 0) + 1
         self.solved[rows, cols] = True
         return SolveReport(states=len(rows) * n_yaw, cells_entered=entered, cells_changed=changed,
-                           seconds=time.perf_counter() - t0, status_counts=counts)
+                           wall_ms=1e3 * (time.perf_counter() - t0), status_counts=counts)
 
     def _store(self, batch, rows: np.ndarray, cols: np.ndarray) -> None:
         """Copy a batch ordered (cell, yaw) into the (yaw, row, col) arrays (as `maps.costmap` stores a chunk)."""

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._deprecated import renamed_field
 from ..errors import InputError, TracktravError, require
 from ..terrain.dem import Terrain
 from .glrender import Camera, GLUnavailable, PatchPicture
@@ -58,12 +59,16 @@ class View:
 
 @dataclass(frozen=True)
 class Picture:
-    """A written picture: where, drawn by which backend, and how long it took (s)."""
+    """A written picture: where, drawn by which backend, and how long it took (``wall_ms``, ms;
+    ``seconds`` is its deprecated alias in seconds, for one release)."""
 
     path: Path
     backend: str
-    seconds: float
+    wall_ms: float
     fallback_reason: str = ""
+
+
+renamed_field(Picture, "seconds", "wall_ms", "one time unit: milliseconds", scale=1e-3)
 
 
 def frame_camera(robot, assessment, view: View, fovy_deg: float = 40.0) -> Camera:
@@ -258,7 +263,7 @@ def render_png(terrain, robot, assessment, path, *, view: View = View(), backend
     """
     t0 = time.perf_counter()
     image, used, reason = state_image(terrain, robot, assessment, view=view, backend=backend, caption=caption)
-    return Picture(save_png(image, path), used, time.perf_counter() - t0, reason)
+    return Picture(save_png(image, path), used, 1e3 * (time.perf_counter() - t0), reason)
 
 
 def stages_png(terrain, robot, assessment, path, *, view: View = View(width=560, height=400),
@@ -300,4 +305,5 @@ def stages_png(terrain, robot, assessment, path, *, view: View = View(width=560,
             draw.text((x0 + size // 2, y0 + size // 4 + int(size * 2.6)), f"flippers {flips}", fill=(50, 50, 50),
                       font=regular)
     image = _with_caption(np.asarray(grid), caption_lines(robot, assessment), legend=True)
-    return Picture(save_png(image, path), renderer.backend, time.perf_counter() - t0, renderer.fallback_reason)
+    return Picture(save_png(image, path), renderer.backend, 1e3 * (time.perf_counter() - t0),
+                   renderer.fallback_reason)
