@@ -20,6 +20,10 @@ from ._kinematics import sample_in_base
 
 #: terrain vertices within this margin (m) of a primitive's footprint are tested against it.
 VERTEX_MARGIN = 0.04
+#: a vertex this near (m) beyond a primitive's lateral face still meets it: a flipper hull's edge
+#: crossing on its face (`_crossings`) sits on the face, and the next pose must not drop it for
+#: rounding (1e-9 m moves were seen).
+WIDTH_TOL = 1e-6
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -191,7 +195,7 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_bas
             a0, a2 = w0 - piv[root, 0], w2 - piv[root, 2]
             u0, u1, u2 = c * a0 - s * a2, w1 - piv[root, 1], s * a0 + c * a2
         vgaps[kv] = math.inf
-        if abs(u1 - centers[q, 1]) > halves[q, 1]:
+        if abs(u1 - centers[q, 1]) > halves[q, 1] + WIDTH_TOL:
             continue
         if kinds[q] == 0 and (abs(u0 - centers[q, 0]) > halves[q, 0] or u2 > centers[q, 2] + halves[q, 2]):
             continue  # not under the chassis's bottom face

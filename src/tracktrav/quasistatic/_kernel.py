@@ -27,6 +27,7 @@ from ..costs.surface_distance import directed_hausdorff_surface
 from ..geometry.flippers import CONTACT, first_contact, flipper_frame
 from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, grid_height
 from ._equilibrium import equilibrium, new_lp
+from ._crossings import CROSSINGS_PER_FLIPPER, MAX_ROUNDS, hull_crossings
 from ._kinematics import to_base
 from ._start import start_pose
 from ._support import LEFT_TERRAIN, NOT_CONVERGED, TIPPED, lift_out, support_solve
@@ -54,12 +55,16 @@ Workspace = namedtuple("Workspace", [
     "gaps", "slopes", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b", "row_id", "prev_ids", "warm",  # constraints
     "cand", "hull_index", "angles", "under", "Af", "cf", "vertex", "corner_at", "corner_reach",  # stages 3-5
     "n_support", "lp",  # stage 6: the last QP's active count (ids in prev_ids), `_equilibrium.new_lp`
+    "xbuf", "n_extra",  # the flippers' hull crossings (`_crossings`), rows as vbuf's, and their count
 ])
 
 
 @numba.njit(cache=True, nogil=True)
 def new_workspace(robot, vertex_capacity):
-    """Buffers for `solve_state`, sized from the robot (no fixed caps on bogies or flippers)."""
+    """Buffers for `solve_state`, sized from the robot (no fixed caps on bogies or flippers); the
+    vertex buffer holds ``vertex_capacity`` gathered vertices and the hull crossings after them."""
+    n_extra = MAX_ROUNDS * CROSSINGS_PER_FLIPPER * robot.flip_start.shape[0]
+    vertex_capacity += n_extra
     n = 3 + robot.coupling.shape[1]
     nb = max(robot.coupling.shape[0], 1)
     n_pts = robot.pts.shape[0]
@@ -80,7 +85,7 @@ def new_workspace(robot, vertex_capacity):
         np.empty(n_pts + vertex_capacity + 2 * n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
         np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
         np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(max_corners), np.empty(max_corners),
-        np.zeros(1, np.int64), new_lp(robot))
+        np.zeros(1, np.int64), new_lp(robot), np.empty((n_extra, 4)), np.zeros(1, np.int64))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -148,6 +153,49 @@ def _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits):
 
 
 @numba.njit(cache=True, nogil=True)
+def _settle(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
+    """Algorithm 1 without dynamics: the support solve from ``theta``, then `lift_out`. Returns
+    (status, steps, vertices, lift m); status LEFT_TERRAIN also when the lift leaves the terrain."""
+    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
+    if status == LEFT_TERRAIN:
+        return status, iters, nv, math.nan
+    lift = lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, CONTACT_GAP)
+    return (LEFT_TERRAIN if lift != lift else status), iters, nv, lift
+
+
+@numba.njit(cache=True, nogil=True)
+def _articulate(robot, grid, slope, flip_tol, ws, out_flip, out_flag):
+    """Algorithm 2: each flipper alone against the terrain from the pose in ``ws``, into ``out_flip``
+    (rad) and ``out_flag``; the entering terrain points into ``ws.hits``.
+
+    Returns ndarray (nf,) int8: 1 for a flipper in contact at its start angle; [-1, ...] when a hull
+    left the known terrain.
+    """
+    nf = robot.flip_start.shape[0]
+    touching = np.zeros(nf, np.int8)
+    vertex_hits = ws.hits
+    for k in range(nf):
+        flipper_frame(robot, k, ws.R, ws.T, ws.cq, ws.sq, ws.Af, ws.cf)
+        alpha, flag, by_vertex = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex, ws.corner_at,
+                                               ws.corner_reach)
+        if alpha != alpha:
+            touching[0] = -1
+            return touching
+        a0 = robot.flip_start[k]
+        touching[k] = 1 if flag == CONTACT and alpha == a0 else 0
+        if flip_tol < 0.0 and flag == CONTACT:
+            # the paper's plain increments: the first increment at or past the contact
+            alpha = min(a0 + math.ceil((alpha - a0) / robot.flip_inc[k] - 1e-9) * robot.flip_inc[k], robot.flip_hi[k])
+        out_flip[k] = alpha
+        out_flag[k] = flag
+        vertex_hits[k, 3] = 0.0
+        if by_vertex:
+            vertex_hits[k, 0], vertex_hits[k, 1], vertex_hits[k, 2], vertex_hits[k, 3] = (
+                ws.vertex[0], ws.vertex[1], ws.vertex[2], 1.0)
+    return touching
+
+
+@numba.njit(cache=True, nogil=True)
 def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, out_flag, contacts):
     """The stable state of one prescribed (x, y, yaw) and its costs, written into row views.
 
@@ -174,37 +222,33 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     if code != FOOTPRINT_OK:
         return (S_UNKNOWN if code == FOOTPRINT_UNKNOWN else S_OFF_MAP), 0, 0, 0
     theta = ws.theta
+    ws.n_extra[0] = 0
     start_pose(robot, grid, x, y, yaw, opts[OPT_ROLL0], theta)
-    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+    max_iter = int(opts[OPT_MAX_ITER])
+    status, iters, nv, lift = _settle(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
     if status == LEFT_TERRAIN:
         return S_LEFT_TERRAIN, iters, 0, 0
-    lift = lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, CONTACT_GAP)
-    if lift != lift:
+    touching = _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip, out_flag)
+    for _ in range(MAX_ROUNDS):  # a flipper in contact at its start may dip below the surface between samples
+        if touching.shape[0] > 0 and touching[0] < 0:
+            break
+        added = 0
+        for k in range(touching.shape[0]):
+            if touching[k]:
+                added += hull_crossings(robot, grid, ws, k, slope)
+        if added == 0:
+            break
+        status, more, nv, lift = _settle(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
+        iters += more
+        if status == LEFT_TERRAIN:
+            return S_LEFT_TERRAIN, iters, 0, 0
+        touching = _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip, out_flag)
+    if touching.shape[0] > 0 and touching[0] < 0:
         return S_LEFT_TERRAIN, iters, 0, 0
     nb = robot.coupling.shape[0]
     for b in range(nb):
         out_bogie[b] = math.atan2(ws.sq[b], ws.cq[b])
-    # Algorithm 2, each flipper alone against the terrain
-    nf = robot.flip_start.shape[0]
-    vertex_hits = ws.hits
-    flip_tol = opts[OPT_FLIP_TOL]
-    for k in range(nf):
-        flipper_frame(robot, k, ws.R, ws.T, ws.cq, ws.sq, ws.Af, ws.cf)
-        alpha, flag, by_vertex = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex, ws.corner_at,
-                                               ws.corner_reach)
-        if alpha != alpha:
-            return S_LEFT_TERRAIN, iters, 0, 0
-        if flip_tol < 0.0 and flag == CONTACT:
-            # the paper's plain increments: the first increment at or past the contact
-            a0, inc = robot.flip_start[k], robot.flip_inc[k]
-            alpha = min(a0 + math.ceil((alpha - a0) / inc - 1e-9) * inc, robot.flip_hi[k])
-        out_flip[k] = alpha
-        out_flag[k] = flag
-        vertex_hits[k, 3] = 0.0
-        if by_vertex:
-            vertex_hits[k, 0], vertex_hits[k, 1], vertex_hits[k, 2], vertex_hits[k, 3] = (
-                ws.vertex[0], ws.vertex[1], ws.vertex[2], 1.0)
-    com, nc = _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits)
+    com, nc = _contacts_and_com(robot, grid, nv, ws, out_flip, ws.hits)
     # costs
     R, T, pb = ws.R, ws.T, ws.pb
     under, under_pts, under_root, pivots, cq, sq = ws.under, robot.under_pts, robot.under_root, robot.bogie_pivot, \

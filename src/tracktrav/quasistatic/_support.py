@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from ..result import TIP_ANGLE
+from ._crossings import append_crossings
 from ._energy import GRAVITY, potential
 from ._gaps import gather_vertices, sample_gaps, sample_rows, vertex_gaps
 from ._kinematics import set_frame
@@ -154,7 +155,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     ws.T[2] = theta[0]
     for i in range(n_pts):
         ws.gaps[i] -= shift
-    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
+    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf[:ws.vbuf.shape[0] - ws.xbuf.shape[0]])
+    nv = append_crossings(ws, nv)  # the flippers' hull crossings that an earlier solve of this state left
     _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
                             np.int64(0))
     shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
