@@ -33,6 +33,7 @@ from tracktrav.physics.settle import reset_robot
 from tracktrav.quasistatic import _kernel as K
 from tracktrav.geometry.flippers import CONTACT, GRAZE, first_contact
 from tracktrav.quasistatic import stable_states
+from tracktrav.quasistatic._crossings import PENETRATION_TOL
 from tracktrav.robot.compiled import compile_robot
 from tracktrav.robot.geometry import body_poses, collision_primitives, flipper_hull_vertices
 from tracktrav.robot.model import RobotModel
@@ -120,9 +121,9 @@ def flipper_failures(terrain, robot, states, options) -> tuple[list[str], int]:
     angle (included), no flipper that turned may penetrate beyond `Placed.tolerance` (MuJoCo's own
     precision: the method itself leaves none); and on the field raised by 2 GRAZE every flipper in
     contact, at its start or after turning, must touch at its final angle. Each flipper ends in
-    contact or at its limit. A flipper in contact at its start is where the support solve put it
-    (its hull at the start angle is sampled there, not Algorithm 2's to place): by the rule it is
-    within GRAZE of the surface or deeper, and `bench/validate_flippers.py` measures how deep.
+    contact or at its limit. A flipper in contact at its start is where the support solve put it:
+    on the height field itself MuJoCo may find it at most `PENETRATION_TOL` (the solve's own bound,
+    `tracktrav.quasistatic._crossings`) plus its precision deep.
     """
     contacts = 0
     failures = []
@@ -136,8 +137,13 @@ def flipper_failures(terrain, robot, states, options) -> tuple[list[str], int]:
         touching = np.asarray(state.flipper_in_contact, dtype=bool)
         where = (f"({x:.3f}, {y:.3f}, yaw {np.degrees(yaw):.0f} deg): flippers {np.degrees(angles).round(2)} deg, "
                  f"in contact {touching.astype(int)}")
-        placed.raise_by(GRAZE)
         turned = angles > start
+        at_start = touching & ~turned
+        depth = flipper_penetration(placed.scene, start)  # the support solve's pose, on the field itself
+        if np.any(depth[at_start] > PENETRATION_TOL + tol):
+            failures.append(f"{where}: in contact at the start angle {(depth * 1e3).round(4)} mm deep (bound "
+                            f"{(PENETRATION_TOL + tol) * 1e3:.4f} mm)")
+        placed.raise_by(GRAZE)
         swept = sweep_depths(placed.scene, start, np.where(turned, angles, start))
         if np.any(swept[turned] > tol):
             failures.append(f"{where}: MuJoCo penetration {(swept * 1e3).round(4)} mm between the start and the "

@@ -41,7 +41,7 @@ ON_EDGE = 1e-7
 
 @numba.njit(cache=True, nogil=True)
 def hull_crossings(robot, grid, ws, k, slope):
-    """Append to ``ws.xbuf`` the terrain points where flipper k's hull, at its start angle and the
+    """Append to ``ws.xbuf`` the terrain edges where flipper k's hull, at its start angle and the
     pose in ``ws``, dips more than `PENETRATION_TOL` below the surface between two of its samples.
 
     Parameters
@@ -51,8 +51,8 @@ def hull_crossings(robot, grid, ws, k, slope):
 
     Returns
     -------
-    int: how many points were appended (rows (x, y, z, primitive), world, m; ``ws.n_extra[0]``
-    counts them all).
+    int: how many terrain edges were appended (rows (x1, y1, z1, x2, y2, z2, primitive), world, m;
+    ``ws.n_extra[0]`` counts them all).
     """
     R, T, cq, sq = ws.R, ws.T, ws.cq, ws.sq
     pts, roots, piv = robot.pts, robot.pts_root, robot.bogie_pivot
@@ -82,12 +82,13 @@ def hull_crossings(robot, grid, ws, k, slope):
         x, y = ax + u * (bx - ax), ay + u * (by - ay)
         if not _terrain_edge_at(grid, x, y, v):
             continue
-        depth, t = _deepest_on_segment(robot, ws, q, v)
-        if not (depth < -PENETRATION_TOL):
+        depth, _ = _deepest_on_segment(robot, ws, q, v)
+        if not (depth < -PENETRATION_TOL) or _known(ws, v, q):
             continue
-        x, y, h = v[0] + t * (v[3] - v[0]), v[1] + t * (v[4] - v[1]), v[2] + t * (v[5] - v[2])
         n = ws.n_extra[0]
-        ws.xbuf[n, 0], ws.xbuf[n, 1], ws.xbuf[n, 2], ws.xbuf[n, 3] = x, y, h, q
+        for r in range(6):
+            ws.xbuf[n, r] = v[r]
+        ws.xbuf[n, 6] = q
         ws.n_extra[0] = n + 1
         added += 1
     return added
@@ -183,10 +184,38 @@ def _profile_gap(edges, e_lo, e_hi, u0, u2):
 
 
 @numba.njit(cache=True, nogil=True)
-def append_crossings(ws, nv):
-    """Copy the crossings found so far (``ws.xbuf``) after the ``nv`` gathered vertices of
-    ``ws.vbuf``; returns the new vertex count."""
+def _known(ws, v, q):
+    """Whether the terrain edge ``v`` of primitive q is already among the crossings."""
     for t in range(ws.n_extra[0]):
-        for r in range(4):
-            ws.vbuf[nv + t, r] = ws.xbuf[t, r]
+        if ws.xbuf[t, 6] == q and ws.xbuf[t, 0] == v[0] and ws.xbuf[t, 1] == v[1] and ws.xbuf[t, 3] == v[3] \
+                and ws.xbuf[t, 4] == v[4]:
+            return True
+    return False
+
+
+@numba.njit(cache=True, nogil=True)
+def append_crossings(robot, ws, nv):
+    """The crossings found so far (``ws.xbuf``) as vertices after the ``nv`` gathered ones of
+    ``ws.vbuf`` (`refresh_crossings` at the pose in ``ws``); returns the new vertex count."""
+    refresh_crossings(robot, ws, nv)
     return nv + ws.n_extra[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def refresh_crossings(robot, ws, first):
+    """Each crossing's vertex, ``ws.vbuf[first + t]``: its terrain edge's point deepest inside the
+    hull at the pose in ``ws`` (R, T, cq, sq). The deepest point slides along the edge as the
+    hull moves; a fixed point would let the hull's lateral face slip past it by a roll of
+    microradians while the edge stays inside. An edge that no longer meets the hull's width gives
+    its first vertex (outside the width: the vertex test leaves it out)."""
+    v = np.empty(6)
+    for t in range(ws.n_extra[0]):
+        for r in range(6):
+            v[r] = ws.xbuf[t, r]
+        q = int(ws.xbuf[t, 6])
+        depth, u = _deepest_on_segment(robot, ws, q, v)
+        if depth == math.inf:
+            u = 0.0
+        row = ws.vbuf[first + t]
+        row[0], row[1], row[2] = v[0] + u * (v[3] - v[0]), v[1] + u * (v[4] - v[1]), v[2] + u * (v[5] - v[2])
+        row[3] = q

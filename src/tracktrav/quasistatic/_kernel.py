@@ -55,7 +55,7 @@ Workspace = namedtuple("Workspace", [
     "gaps", "slopes", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b", "row_id", "prev_ids", "warm",  # constraints
     "cand", "hull_index", "angles", "under", "Af", "cf", "vertex", "corner_at", "corner_reach",  # stages 3-5
     "n_support", "lp",  # stage 6: the last QP's active count (ids in prev_ids), `_equilibrium.new_lp`
-    "xbuf", "n_extra",  # the flippers' hull crossings (`_crossings`), rows as vbuf's, and their count
+    "xbuf", "n_extra",  # the flippers' hull crossings (`_crossings`): terrain edges and primitives, and their count
 ])
 
 
@@ -85,7 +85,7 @@ def new_workspace(robot, vertex_capacity):
         np.empty(n_pts + vertex_capacity + 2 * n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
         np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
         np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(max_corners), np.empty(max_corners),
-        np.zeros(1, np.int64), new_lp(robot), np.empty((n_extra, 4)), np.zeros(1, np.int64))
+        np.zeros(1, np.int64), new_lp(robot), np.empty((n_extra, 7)), np.zeros(1, np.int64))
 
 
 @numba.njit(cache=True, nogil=True)

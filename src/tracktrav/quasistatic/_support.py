@@ -33,7 +33,7 @@ import numba
 import numpy as np
 
 from ..result import TIP_ANGLE
-from ._crossings import append_crossings
+from ._crossings import append_crossings, refresh_crossings
 from ._energy import GRAVITY, potential
 from ._gaps import gather_vertices, sample_gaps, sample_rows, vertex_gaps
 from ._kinematics import set_frame
@@ -67,6 +67,8 @@ def _evaluate(robot, grid, ws, frame, nv, near_samples, near_vertices):
     """
     count = ws.n_near[0] if near_samples else np.int64(-1)
     low = sample_gaps(robot, grid, frame, ws.near, count, ws.gaps, ws.slopes)
+    if nv > 0 and ws.n_extra[0] > 0:
+        refresh_crossings(robot, ws, nv - ws.n_extra[0])  # their points at this pose
     count = ws.n_near[1] if near_vertices else np.int64(-1)
     _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, count, ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
                             np.int64(0))
@@ -156,7 +158,7 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     for i in range(n_pts):
         ws.gaps[i] -= shift
     nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf[:ws.vbuf.shape[0] - ws.xbuf.shape[0]])
-    nv = append_crossings(ws, nv)  # the flippers' hull crossings that an earlier solve of this state left
+    nv = append_crossings(robot, ws, nv)  # the flippers' hull crossings that an earlier solve of this state left
     _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
                             np.int64(0))
     shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
@@ -179,6 +181,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         row_id = ws.row_id
         if not fresh:
             sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes)
+            if ws.n_extra[0] > 0:
+                refresh_crossings(robot, ws, nv - ws.n_extra[0])
         n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
         n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
                              row_id[n_s:], n_pts)
