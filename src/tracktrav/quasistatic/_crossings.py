@@ -52,19 +52,27 @@ def hull_crossings(robot, grid, ws, k, slope):
     Returns
     -------
     int: how many terrain edges were appended (rows (x1, y1, z1, x2, y2, z2, primitive), world, m;
-    ``ws.n_extra[0]`` counts them all).
+    ``ws.n_near[2]`` counts them all).
     """
     R, T, cq, sq = ws.R, ws.T, ws.cq, ws.sq
     pts, roots, piv = robot.pts, robot.pts_root, robot.bogie_pivot
-    pairs = robot.flip_pairs
-    q = robot.flip_prim[k]
+    nf = robot.flip_start.shape[0]
+    q = robot.prim_kind.shape[0] - nf + k  # the flippers' hulls are the last primitives
+    first = robot.n_base_pts + robot.flip_vidx[k]  # its samples: the profile on one face, then the other
+    n = (robot.flip_vidx[k + 1] - robot.flip_vidx[k]) // 2
     v = np.empty(6)  # the terrain edge's two vertices
     added = 0
-    for s in range(robot.flip_pidx[k], robot.flip_pidx[k + 1]):
-        if ws.n_extra[0] >= ws.xbuf.shape[0] or added >= CROSSINGS_PER_FLIPPER:
+    for s in range(3 * n):  # the hull's edges: round the profile on each face, and across the width
+        if ws.n_near[2] >= ws.xbuf.shape[0] or added >= CROSSINGS_PER_FLIPPER:
             break
-        a0, a1, a2 = sample_in_base(pts, roots, piv, cq, sq, pairs[s, 0])
-        b0, b1, b2 = sample_in_base(pts, roots, piv, cq, sq, pairs[s, 1])
+        i = s % n
+        if s < 2 * n:
+            face = n if s >= n else 0
+            ia, ib = first + face + i, first + face + (i + 1) % n
+        else:
+            ia, ib = first + i, first + n + i
+        a0, a1, a2 = sample_in_base(pts, roots, piv, cq, sq, ia)
+        b0, b1, b2 = sample_in_base(pts, roots, piv, cq, sq, ib)
         ax, ay, az = T[0] + R[0, 0] * a0 + R[0, 1] * a1 + R[0, 2] * a2, T[1] + R[1, 0] * a0 + R[1, 1] * a1 + \
             R[1, 2] * a2, T[2] + R[2, 0] * a0 + R[2, 1] * a1 + R[2, 2] * a2
         bx, by, bz = T[0] + R[0, 0] * b0 + R[0, 1] * b1 + R[0, 2] * b2, T[1] + R[1, 0] * b0 + R[1, 1] * b1 + \
@@ -85,11 +93,11 @@ def hull_crossings(robot, grid, ws, k, slope):
         depth, _ = _deepest_on_segment(robot, ws, q, v)
         if not (depth < -PENETRATION_TOL) or _known(ws, v, q):
             continue
-        n = ws.n_extra[0]
+        kept = ws.n_near[2]
         for r in range(6):
-            ws.xbuf[n, r] = v[r]
-        ws.xbuf[n, 6] = q
-        ws.n_extra[0] = n + 1
+            ws.xbuf[kept, r] = v[r]
+        ws.xbuf[kept, 6] = q
+        ws.n_near[2] = kept + 1
         added += 1
     return added
 
@@ -186,7 +194,7 @@ def _profile_gap(edges, e_lo, e_hi, u0, u2):
 @numba.njit(cache=True, nogil=True)
 def _known(ws, v, q):
     """Whether the terrain edge ``v`` of primitive q is already among the crossings."""
-    for t in range(ws.n_extra[0]):
+    for t in range(ws.n_near[2]):
         if ws.xbuf[t, 6] == q and ws.xbuf[t, 0] == v[0] and ws.xbuf[t, 1] == v[1] and ws.xbuf[t, 3] == v[3] \
                 and ws.xbuf[t, 4] == v[4]:
             return True
@@ -198,7 +206,7 @@ def append_crossings(robot, ws, nv):
     """The crossings found so far (``ws.xbuf``) as vertices after the ``nv`` gathered ones of
     ``ws.vbuf`` (`refresh_crossings` at the pose in ``ws``); returns the new vertex count."""
     refresh_crossings(robot, ws, nv)
-    return nv + ws.n_extra[0]
+    return nv + ws.n_near[2]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -209,7 +217,7 @@ def refresh_crossings(robot, ws, first):
     microradians while the edge stays inside. An edge that no longer meets the hull's width gives
     its first vertex (outside the width: the vertex test leaves it out)."""
     v = np.empty(6)
-    for t in range(ws.n_extra[0]):
+    for t in range(ws.n_near[2]):
         for r in range(6):
             v[r] = ws.xbuf[t, r]
         q = int(ws.xbuf[t, 6])

@@ -47,7 +47,7 @@ N_FLOAT = 12
 OPT_W_ROLL, OPT_W_PITCH, OPT_W_YAW, OPT_FLIP_TOL, OPT_MAX_ITER, OPT_ROLL0, OPT_FRICTION = range(7)
 
 #: Per-thread buffers of `solve_state` (`new_workspace`); ``n_near`` holds the near sample and vertex
-#: counts; ``hits`` the flippers' entering terrain vertices (x, y, z, 1.0 if any).
+#: counts and the hull crossings'; ``hits`` the flippers' entering terrain vertices (x, y, z, 1.0 if any).
 Workspace = namedtuple("Workspace", [
     "theta", "hits",  # the state
     "R", "dRr", "dRp", "T", "cq", "sq", "pb",  # pose
@@ -55,7 +55,7 @@ Workspace = namedtuple("Workspace", [
     "gaps", "slopes", "near", "vbuf", "vgaps", "vnear", "n_near", "A", "b", "row_id", "prev_ids", "warm",  # constraints
     "cand", "hull_index", "angles", "under", "Af", "cf", "vertex", "corner_at", "corner_reach",  # stages 3-5
     "n_support", "lp",  # stage 6: the last QP's active count (ids in prev_ids), `_equilibrium.new_lp`
-    "xbuf", "n_extra",  # the flippers' hull crossings (`_crossings`): terrain edges and primitives, and their count
+    "xbuf",  # the flippers' hull crossings (`_crossings`): terrain edges and primitives (their count in n_near[2])
 ])
 
 
@@ -80,12 +80,12 @@ def new_workspace(robot, vertex_capacity):
         np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64),
         np.empty(n), np.empty(n),
         np.empty(n_pts), np.empty((n_pts, 2)), np.empty(n_pts, np.int64), np.empty((vertex_capacity, 4)), np.empty(vertex_capacity),
-        np.empty(vertex_capacity, np.int64), np.zeros(2, np.int64),
+        np.empty(vertex_capacity, np.int64), np.zeros(3, np.int64),
         np.empty((n_pts + vertex_capacity + 2 * n, n)), np.empty(n_pts + vertex_capacity + 2 * n),
         np.empty(n_pts + vertex_capacity + 2 * n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64),
         np.empty((n_cand, 3)), np.empty(n_cand, np.int64), np.empty(n_cand), np.empty((robot.under_pts.shape[0], 3)),
         np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(max_corners), np.empty(max_corners),
-        np.zeros(1, np.int64), new_lp(robot), np.empty((n_extra, 7)), np.zeros(1, np.int64))
+        np.zeros(1, np.int64), new_lp(robot), np.empty((n_extra, 7)))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -153,36 +153,22 @@ def _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits):
 
 
 @numba.njit(cache=True, nogil=True)
-def _settle(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
-    """Algorithm 1 without dynamics: the support solve from ``theta``, then `lift_out`. Returns
-    (status, steps, vertices, lift m); status LEFT_TERRAIN also when the lift leaves the terrain."""
-    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
-    if status == LEFT_TERRAIN:
-        return status, iters, nv, math.nan
-    lift = lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, CONTACT_GAP)
-    return (LEFT_TERRAIN if lift != lift else status), iters, nv, lift
-
-
-@numba.njit(cache=True, nogil=True)
 def _articulate(robot, grid, slope, flip_tol, ws, out_flip, out_flag):
     """Algorithm 2: each flipper alone against the terrain from the pose in ``ws``, into ``out_flip``
-    (rad) and ``out_flag``; the entering terrain points into ``ws.hits``.
-
-    Returns ndarray (nf,) int8: 1 for a flipper in contact at its start angle; [-1, ...] when a hull
-    left the known terrain.
-    """
+    (rad) and ``out_flag``; the entering terrain points into ``ws.hits``. Returns how many flippers
+    are in contact at their start angle, or -1 when a hull left the known terrain."""
     nf = robot.flip_start.shape[0]
-    touching = np.zeros(nf, np.int8)
     vertex_hits = ws.hits
+    touching = 0
     for k in range(nf):
         flipper_frame(robot, k, ws.R, ws.T, ws.cq, ws.sq, ws.Af, ws.cf)
         alpha, flag, by_vertex = first_contact(robot, grid, k, slope, ws.Af, ws.cf, ws.vertex, ws.corner_at,
                                                ws.corner_reach)
         if alpha != alpha:
-            touching[0] = -1
-            return touching
+            return -1
         a0 = robot.flip_start[k]
-        touching[k] = 1 if flag == CONTACT and alpha == a0 else 0
+        if flag == CONTACT and alpha == a0:
+            touching += 1
         if flip_tol < 0.0 and flag == CONTACT:
             # the paper's plain increments: the first increment at or past the contact
             alpha = min(a0 + math.ceil((alpha - a0) / robot.flip_inc[k] - 1e-9) * robot.flip_inc[k], robot.flip_hi[k])
@@ -193,6 +179,36 @@ def _articulate(robot, grid, slope, flip_tol, ws, out_flip, out_flag):
             vertex_hits[k, 0], vertex_hits[k, 1], vertex_hits[k, 2], vertex_hits[k, 3] = (
                 ws.vertex[0], ws.vertex[1], ws.vertex[2], 1.0)
     return touching
+
+
+@numba.njit(cache=True, nogil=True)
+def _with_crossings(robot, grid, state, opts, ws, theta, flippers, solved):
+    """The rounds of `_crossings`: while a flipper in contact at its start angle (``out_flip`` at
+    the start, flag CONTACT) has a hull edge below the surface, the support solve and Algorithm 2
+    again with those terrain edges among the vertices. ``state`` = (x, y, yaw, slope), ``flippers``
+    = (out_flip, out_flag), ``solved`` = (status, steps, vertices, lift) of the first solve; returns
+    the same and `_articulate`'s count of the last round."""
+    x, y, yaw, slope = state
+    out_flip, out_flag = flippers
+    status, iters, nv, lift = solved
+    touching = 1
+    for _ in range(MAX_ROUNDS):
+        added = 0
+        for k in range(robot.flip_start.shape[0]):
+            if out_flag[k] == CONTACT and out_flip[k] == robot.flip_start[k]:
+                added += hull_crossings(robot, grid, ws, k, slope)
+        if added == 0:
+            break
+        status, more, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+        iters += more
+        lift = math.nan if status == LEFT_TERRAIN else lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta,
+                                                                  CONTACT_GAP)
+        if lift != lift:
+            return status, iters, nv, lift, -1
+        touching = _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip, out_flag)
+        if touching <= 0:
+            break
+    return status, iters, nv, lift, touching
 
 
 @numba.njit(cache=True, nogil=True)
@@ -222,28 +238,20 @@ def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, ou
     if code != FOOTPRINT_OK:
         return (S_UNKNOWN if code == FOOTPRINT_UNKNOWN else S_OFF_MAP), 0, 0, 0
     theta = ws.theta
-    ws.n_extra[0] = 0
+    ws.n_near[2] = 0
     start_pose(robot, grid, x, y, yaw, opts[OPT_ROLL0], theta)
     max_iter = int(opts[OPT_MAX_ITER])
-    status, iters, nv, lift = _settle(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
+    status, iters, nv = support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
     if status == LEFT_TERRAIN:
         return S_LEFT_TERRAIN, iters, 0, 0
+    lift = lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, CONTACT_GAP)
+    if lift != lift:
+        return S_LEFT_TERRAIN, iters, 0, 0
     touching = _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip, out_flag)
-    for _ in range(MAX_ROUNDS):  # a flipper in contact at its start may dip below the surface between samples
-        if touching.shape[0] > 0 and touching[0] < 0:
-            break
-        added = 0
-        for k in range(touching.shape[0]):
-            if touching[k]:
-                added += hull_crossings(robot, grid, ws, k, slope)
-        if added == 0:
-            break
-        status, more, nv, lift = _settle(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
-        iters += more
-        if status == LEFT_TERRAIN:
-            return S_LEFT_TERRAIN, iters, 0, 0
-        touching = _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip, out_flag)
-    if touching.shape[0] > 0 and touching[0] < 0:
+    if touching > 0:  # a flipper in contact at its start may dip below the surface between samples
+        status, iters, nv, lift, touching = _with_crossings(robot, grid, (x, y, yaw, slope), opts, ws, theta,
+                                                            (out_flip, out_flag), (status, iters, nv, lift))
+    if touching < 0:
         return S_LEFT_TERRAIN, iters, 0, 0
     nb = robot.coupling.shape[0]
     for b in range(nb):

@@ -67,8 +67,8 @@ def _evaluate(robot, grid, ws, frame, nv, near_samples, near_vertices):
     """
     count = ws.n_near[0] if near_samples else np.int64(-1)
     low = sample_gaps(robot, grid, frame, ws.near, count, ws.gaps, ws.slopes)
-    if nv > 0 and ws.n_extra[0] > 0:
-        refresh_crossings(robot, ws, nv - ws.n_extra[0])  # their points at this pose
+    if nv > 0 and ws.n_near[2] > 0:
+        refresh_crossings(robot, ws, nv - ws.n_near[2])  # their points at this pose
     count = ws.n_near[1] if near_vertices else np.int64(-1)
     _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, count, ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
                             np.int64(0))
@@ -181,8 +181,8 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         row_id = ws.row_id
         if not fresh:
             sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes)
-            if ws.n_extra[0] > 0:
-                refresh_crossings(robot, ws, nv - ws.n_extra[0])
+            if ws.n_near[2] > 0:
+                refresh_crossings(robot, ws, nv - ws.n_near[2])
         n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
         n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
                              row_id[n_s:], n_pts)

@@ -60,14 +60,12 @@ RobotArrays = namedtuple("RobotArrays", [
     "flip_dir",         # (nf,) +1 forward, -1 backward (mounted turned by pi about z)
     "flip_start", "flip_hi", "flip_inc",  # (nf,) rad: start angle, upper limit, Algorithm 2's increment
     "flip_verts",       # (V, 3) corners of the flipper's hull in the flipper frame, m (of the MuJoCo hull)
-    "flip_vidx",        # (nf + 1,) flipper k owns flip_verts[flip_vidx[k]:flip_vidx[k + 1]]
-    "flip_pivot_corners",  # (nf,) how many of them (the first) lie on the pivot wheel
+    "flip_vidx",        # (nf + 1,) flipper k owns flip_verts[flip_vidx[k]:flip_vidx[k + 1]]: its side
+                        # profile's points (C_k, in order round the profile) on the face y = -w/2, then
+                        # the same on y = +w/2 (the hull's edges join consecutive points and each
+                        # point's two faces: `quasistatic._crossings`)
     "flip_chain",       # (C, 2) upper boundary of the side profile (x, z) from the tip to the back, m
     "flip_cidx",        # (nf + 1,) flipper k owns flip_chain[flip_cidx[k]:flip_cidx[k + 1]]
-    "flip_pairs",       # (S, 2) int64 samples (indices into pts) joined by a hull edge: consecutive ones
-                        # along the profile on each lateral face, and each profile point's two faces
-    "flip_pidx",        # (nf + 1,) flipper k owns flip_pairs[flip_pidx[k]:flip_pidx[k + 1]]
-    "flip_prim",        # (nf,) int64 the primitive of flipper k's hull at its start angle
     "flip_half_width",  # (nf,) m
     "flip_com",         # (nf, 3) centre of mass in the flipper frame, m
     # G (eq. 1)
@@ -203,7 +201,7 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
                          dtype=float).reshape(nf, 3)
     fl_dir = np.array([float(f.direction) for f in robot.flippers])
     fl_start = np.array([f.start for f in robot.flippers], dtype=float)
-    verts, vidx, chains, cidx, pivot_corners, profiles, pairs = _flipper_hulls(robot)
+    verts, vidx, chains, cidx, profiles = _flipper_hulls(robot)
 
     # masses, per body, in root frames
     mass, mass_pos, mass_root, fl_com = _masses(robot, fl_root, fl_offset, fl_dir, fl_start)
@@ -212,7 +210,6 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
     pts, roots, prim_root, prim_kind, prim_center, prim_half = _base_samples(robot, root_of)
     n_base_pts = sum(len(p) for p in pts)
     edges, eidx = [], [0, 0, *([0] * len(robot.tracks))]
-    fl_prim = np.arange(nf, dtype=np.int64) + len(prim_kind)
     for k, f in enumerate(robot.flippers):
         centre, half, planes = _flipper_hull_planes(f, profiles[k], fl_offset[k], fl_dir[k], fl_start[k])
         edges += planes
@@ -253,13 +250,9 @@ def build_robot(robot: RobotModel, clearance_spacing: float = 0.02) -> CompiledR
         flip_hi=np.array([f.limits[1] for f in robot.flippers], dtype=float),
         flip_inc=np.array([f.increment for f in robot.flippers], dtype=float),
         flip_verts=np.ascontiguousarray(np.vstack(verts)) if nf else np.zeros((0, 3)),
-        flip_vidx=np.asarray(vidx, np.int64), flip_pivot_corners=np.asarray(pivot_corners, np.int64),
+        flip_vidx=np.asarray(vidx, np.int64),
         flip_chain=np.ascontiguousarray(np.vstack(chains)) if nf else np.zeros((0, 2)),
         flip_cidx=np.asarray(cidx, np.int64),
-        flip_pairs=np.ascontiguousarray(np.vstack([n_base_pts + vidx[k] + pairs[k] for k in range(nf)]) if nf
-                                        else np.zeros((0, 2)), dtype=np.int64),
-        flip_pidx=np.concatenate([[0], np.cumsum([len(p) for p in pairs])]).astype(np.int64),
-        flip_prim=fl_prim,
         flip_half_width=np.array([f.width / 2 for f in robot.flippers], dtype=float),
         flip_com=np.ascontiguousarray(fl_com),
         under_pts=np.ascontiguousarray(under), under_root=under_root,
@@ -314,12 +307,11 @@ def _joints(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return pivots, coupling, s_lo, s_hi
 
 
-def _flipper_hulls(robot: RobotModel) -> tuple[list, list, list, list, list, list, list]:
-    """Per flipper, in its flipper frame: the hull corners (V_k, 3) m, pivot-wheel corners first, and
-    their running offsets; the upper profile chain (C_k, 2) and offsets; how many corners lie on
-    the pivot wheel; the closed side profile (x, z) polygon; and the hull edges between corners
-    (S_k, 2), indices into the flipper's corners."""
-    verts, vidx, chains, cidx, pivot_corners, profiles, pairs = [], [0], [], [0], [], [], []
+def _flipper_hulls(robot: RobotModel) -> tuple[list, list, list, list, list]:
+    """Per flipper, in its flipper frame: the hull corners (V_k, 3) m (the side profile's points
+    round the profile on the face y = -w/2, then on y = +w/2) and their running offsets; the upper
+    profile chain (C_k, 2) and offsets; and the closed side profile (x, z) polygon."""
+    verts, vidx, chains, cidx, profiles = [], [0], [], [0], []
     for f in robot.flippers:
         hull = flipper_hull_vertices(f)
         chain = flipper_profile_chain(hull[hull[:, 1] > 0][:, [0, 2]])
@@ -331,17 +323,9 @@ def _flipper_hulls(robot: RobotModel) -> tuple[list, list, list, list, list, lis
         prof = _subdivide(polygon, FLIPPER_EDGE_SPACING)
         v = np.vstack([np.column_stack([prof[:, 0], np.full(len(prof), y), prof[:, 1]])
                        for y in (-f.width / 2, f.width / 2)])
-        on_pivot = np.hypot(v[:, 0], v[:, 2]) <= f.radius_pivot * (1 + 1e-9)
-        order = np.concatenate([np.flatnonzero(on_pivot), np.flatnonzero(~on_pivot)])  # pivot-wheel corners first
-        v = v[order]
-        n, i = len(prof), np.arange(len(prof))
-        edges = np.vstack([np.column_stack([i, (i + 1) % n]), np.column_stack([n + i, n + (i + 1) % n]),
-                           np.column_stack([i, n + i])])  # along each face, and across the width
-        pairs.append(np.argsort(order)[edges])
         verts.append(v)
         vidx.append(vidx[-1] + len(v))
-        pivot_corners.append(int(on_pivot.sum()))
-    return verts, vidx, chains, cidx, pivot_corners, profiles, pairs
+    return verts, vidx, chains, cidx, profiles
 
 
 def _masses(robot: RobotModel, fl_root, fl_offset, fl_dir, fl_start) -> tuple:
