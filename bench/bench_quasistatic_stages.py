@@ -87,8 +87,8 @@ def _stages(robot, grid, states, ws, upto, counts, mu, count=True):
 @numba.njit
 def _whole(robot, grid, states, opts, ws, out_f, out_bogie, out_flip, out_flag, contacts):
     for i in range(states.shape[0]):
-        K.solve_state(robot, grid, states[i, 0], states[i, 1], states[i, 2], opts, ws, out_f[i], out_bogie[i],
-                      out_flip[i], out_flag[i], contacts[i])
+        K.solve_state(robot, grid, (states[i, 0], states[i, 1], states[i, 2]), opts, ws,
+                      (out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i]))
 
 
 def _cpu_us(fn, n, repeats):

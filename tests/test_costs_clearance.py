@@ -218,7 +218,7 @@ def test_point_triangle_distance_matches_the_face_or_edge_oracle(seed):
     rng = np.random.default_rng(seed)
     tri = rng.normal(0, 1, (3, 3))
     pts = rng.normal(0, 2, (300, 3))
-    got = np.sqrt([point_triangle_dist2(*p, *tri[0], *tri[1], *tri[2]) for p in pts])
+    got = np.sqrt([point_triangle_dist2(tuple(p), tuple(tri[0]), tuple(tri[1]), tuple(tri[2])) for p in pts])
     np.testing.assert_allclose(got, _triangle_dist(pts, np.broadcast_to(tri, (300, 3, 3))), rtol=0, atol=1e-12)
 
 

@@ -101,7 +101,7 @@ def sample_gaps_all(a, ws, frame, grid, want, tau=np.inf):
     m = 0
     if want:
         m = call(_gaps.sample_rows, robot=a, frame=frame, idx=idx, count=-1, gaps=gaps, slopes=slopes, tau=tau,
-                 A=A, b=b, row_id=row_id)
+                 rows=(A, b, row_id))
     return low, m, gaps, A, b, row_id
 
 
@@ -145,7 +145,7 @@ def vertex_gaps_all(a, frame, vbuf, want_rows=True, tau=np.inf):
     b = np.zeros(K + 1)
     row_id = np.full(K + 1, -1, np.int64)
     m, shift = call(_gaps.vertex_gaps, robot=a, frame=frame, vbuf=vbuf, idx=np.zeros(1, np.int64), count=-1,
-                    A=A, b=b, vgaps=vgaps, tau=tau, row_id=row_id, id_base=0)
+                    rows=(A, b, row_id), vgaps=vgaps, tau=tau, id_base=0)
     return m, shift, vgaps, A, b, row_id
 
 

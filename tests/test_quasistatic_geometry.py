@@ -284,7 +284,8 @@ def solve(terrain, x, y, yaw):
     ws = K.new_workspace(arrays, _vertex_capacity(compiled, terrain.resolution))
     f, bogie, flip = np.empty(K.N_FLOAT), np.empty(nb), np.empty(nf)
     flag, contacts = np.zeros(nf, np.int8), np.empty((256, 3))
-    status, steps, kept, found = K.solve_state(arrays, grid, x, y, yaw, opts, ws, f, bogie, flip, flag, contacts)
+    status, steps, kept, found = K.solve_state(arrays, grid, (float(x), float(y), float(yaw)), opts, ws,
+                                                (f, bogie, flip, flag, contacts))
     return [int(status), float(f[K.Z]), float(f[K.ROLL]), float(f[K.PITCH]), bogie.tolist(), flip.tolist(),
             [float(f[K.G_COST]), float(f[K.O_COST]), float(f[K.A_COST])]]
 

@@ -25,12 +25,20 @@ def _dot(ax, ay, az, bx, by, bz):
 
 
 @numba.njit(cache=True, nogil=True)
-def point_triangle_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+def point_triangle_dist2(p, a, b, c):
     """Squared distance from point p to the triangle (a, b, c), metres^2.
 
     The closest point is found by the Voronoi regions of the triangle's vertices, edges and face
     (Ericson, Real-Time Collision Detection, 2005, section 5.1.5).
+
+    Parameters
+    ----------
+    p, a, b, c : tuple of 3 floats (x, y, z), metres: the point and the triangle's corners.
     """
+    px, py, pz = p
+    ax, ay, az = a
+    bx, by, bz = b
+    cx, cy, cz = c
     abx, aby, abz = bx - ax, by - ay, bz - az
     acx, acy, acz = cx - ax, cy - ay, cz - az
     apx, apy, apz = px - ax, py - ay, pz - az
@@ -103,10 +111,11 @@ def _square_dist2(px, py, pz, grid, i, j, r_max2, best2):
     if gh2 + gz * gz >= best2:
         return best2
     if not (math.isnan(h00) or math.isnan(h11)):
+        p = (px, py, pz)
         if not math.isnan(h01):
-            best2 = min(best2, point_triangle_dist2(px, py, pz, x0, y0, h00, x1, y0, h01, x1, y1, h11))
+            best2 = min(best2, point_triangle_dist2(p, (x0, y0, h00), (x1, y0, h01), (x1, y1, h11)))
         if not math.isnan(h10):
-            best2 = min(best2, point_triangle_dist2(px, py, pz, x0, y0, h00, x1, y1, h11, x0, y1, h10))
+            best2 = min(best2, point_triangle_dist2(p, (x0, y0, h00), (x1, y1, h11), (x0, y1, h10)))
     return best2
 
 

@@ -28,7 +28,7 @@ from numba import prange
 from .._checks import check_positive
 from ..terrain.dem import Terrain, check_terrain
 from ..terrain.features import add_plane_moments
-from ..terrain.surface import surface_height
+from ..terrain.surface import TerrainGrid, grid_from_heights, grid_height
 from ..transforms import wrap_angle
 
 #: A window needs at least this fraction of known cells to be measured.
@@ -137,15 +137,25 @@ def _box_max(heights: np.ndarray, k: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _envelope_one(top, origin_x, origin_y, inv_res, x, y, yaw, a, w, out, k):
+def _envelope_one(top, states, a, w, out, k):
     """out[:, k] = (pitch, roll, twist, bulge, all five points known) of `WindowMeasurer.envelope` at
-    state (x, y, yaw)[k], reading the max-filtered heights ``top`` on the DEM's triangulated surface."""
+    state k, reading the max-filtered DEM on its triangulated surface.
+
+    Parameters
+    ----------
+    top : TerrainGrid of the max-filtered heights (`WindowMeasurer._max_filtered`).
+    states : tuple (x, y, yaw) of ndarrays (N,), metres and radians.
+    a, w : float, metres, the corners (+-a, +-w) in the robot's frame.
+    out : ndarray (5, N), receives column k.
+    k : int, the state.
+    """
+    x, y, yaw = states
     c, s = math.cos(yaw[k]), math.sin(yaw[k])
-    fl = surface_height(top, origin_x, origin_y, inv_res, x[k] + a * c - w * s, y[k] + a * s + w * c)
-    fr = surface_height(top, origin_x, origin_y, inv_res, x[k] + a * c - (-w) * s, y[k] + a * s + (-w) * c)
-    rl = surface_height(top, origin_x, origin_y, inv_res, x[k] + (-a) * c - w * s, y[k] + (-a) * s + w * c)
-    rr = surface_height(top, origin_x, origin_y, inv_res, x[k] + (-a) * c - (-w) * s, y[k] + (-a) * s + (-w) * c)
-    centre = surface_height(top, origin_x, origin_y, inv_res, x[k] + 0.0 * c - 0.0 * s, y[k] + 0.0 * s + 0.0 * c)
+    fl = grid_height(top, x[k] + a * c - w * s, y[k] + a * s + w * c)
+    fr = grid_height(top, x[k] + a * c - (-w) * s, y[k] + a * s + (-w) * c)
+    rl = grid_height(top, x[k] + (-a) * c - w * s, y[k] + (-a) * s + w * c)
+    rr = grid_height(top, x[k] + (-a) * c - (-w) * s, y[k] + (-a) * s + (-w) * c)
+    centre = grid_height(top, x[k] + 0.0 * c - 0.0 * s, y[k] + 0.0 * s + 0.0 * c)
     ok = math.isfinite(fl) and math.isfinite(fr) and math.isfinite(rl) and math.isfinite(rr) and math.isfinite(centre)
     nan = 0.0 if ok else math.nan
     out[0, k] = ((fl + fr) - (rl + rr)) / (4 * a) + nan
@@ -156,15 +166,15 @@ def _envelope_one(top, origin_x, origin_y, inv_res, x, y, yaw, a, w, out, k):
 
 
 @numba.njit(cache=True, nogil=True)
-def _envelope_serial(top, origin_x, origin_y, inv_res, x, y, yaw, a, w, out):
-    for k in range(x.shape[0]):
-        _envelope_one(top, origin_x, origin_y, inv_res, x, y, yaw, a, w, out, k)
+def _envelope_serial(top, states, a, w, out):
+    for k in range(out.shape[1]):
+        _envelope_one(top, states, a, w, out, k)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def _envelope_parallel(top, origin_x, origin_y, inv_res, x, y, yaw, a, w, out):
-    for k in prange(x.shape[0]):
-        _envelope_one(top, origin_x, origin_y, inv_res, x, y, yaw, a, w, out, k)
+def _envelope_parallel(top, states, a, w, out):
+    for k in prange(out.shape[1]):
+        _envelope_one(top, states, a, w, out, k)
 
 
 #: Batches at least this large use the parallel kernels (below, waking the threads costs more).
@@ -194,12 +204,15 @@ class WindowMeasurer:
         # Summed-area tables with a zero first row and column: T[k, r, c] = sum(values_k[:r, :c]).
         self._tables = _summed_area_tables(np.ascontiguousarray(h, dtype=np.float64), self._z0).transpose(2, 0, 1)
 
-    def _max_filtered(self, box_half: float) -> np.ndarray:
-        """The heights max-filtered over boxes of 2 ``box_half`` metres (`_box_max`), cached."""
+    def _max_filtered(self, box_half: float) -> TerrainGrid:
+        """The `TerrainGrid` of the heights max-filtered over boxes of 2 ``box_half`` metres
+        (`_box_max`), on the terrain's cells; cached."""
         k = max(1, int(round(check_positive(box_half, "box_half") / self.terrain.resolution)))
         cache = self.__dict__.setdefault("_max_cache", {})
         if k not in cache:
-            cache[k] = _box_max(np.ascontiguousarray(self.terrain.heights, dtype=float), k)
+            t = self.terrain
+            top = _box_max(np.ascontiguousarray(t.heights, dtype=float), k)
+            cache[k] = grid_from_heights(top, (float(t.origin[0]), float(t.origin[1])), float(t.resolution))
         return cache[k]
 
     def envelope(self, x, y, yaw, a: float, w: float, box_half: float) -> EnvelopeFeatures:
@@ -219,9 +232,8 @@ class WindowMeasurer:
         top = self._max_filtered(box_half)
         out = np.empty((5, len(x)))
         kernel = _envelope_parallel if len(x) >= PARALLEL_STATES else _envelope_serial
-        t = self.terrain
-        kernel(top, float(t.origin[0]), float(t.origin[1]), 1.0 / t.resolution, np.ascontiguousarray(x),
-               np.ascontiguousarray(y), np.ascontiguousarray(yaw), float(a), float(w), out)
+        kernel(top, (np.ascontiguousarray(x), np.ascontiguousarray(y), np.ascontiguousarray(yaw)), float(a), float(w),
+               out)
         return EnvelopeFeatures(pitch=out[0], roll=out[1], twist=out[2], bulge=out[3], valid=out[4] > 0.5)
 
     def measure(self, x, y, yaw, half_size: float | None = None) -> WindowFeatures:

@@ -108,15 +108,17 @@ def sample_gaps(robot, grid, frame, idx, count, gaps, slopes):
 
 
 @numba.njit(cache=True, nogil=True)
-def sample_rows(robot, frame, idx, count, gaps, slopes, tau, A, b, row_id):
+def sample_rows(robot, frame, idx, count, gaps, slopes, tau, rows):
     """Linearised gaps of the listed samples whose gap is below ``tau`` (m): rows of A x >= b.
 
     Each such sample writes the gradient by theta of its gap as a row of ``A``, -gap into ``b`` and
     its index into ``row_id`` (rows 0.., in list order), from the gaps and surface gradients that
     `sample_gaps` left (a gap's gradient by theta does not depend on z, so a pose lowered by a
-    shift keeps its rows). ``idx``, ``count`` as in `sample_gaps`. Returns the rows written.
+    shift keeps its rows). ``idx``, ``count`` as in `sample_gaps`; ``rows`` is the tuple
+    (A (M, 3 + ns), b (M,), row_id (M,) int64) written from its row 0. Returns the rows written.
     """
     R, dRr, dRp, _, cq, sq = frame
+    A, b, row_id = rows
     pts, roots, piv, coupling = robot.pts, robot.pts_root, robot.bogie_pivot, robot.coupling
     n = pts.shape[0] if count < 0 else count
     m = np.int64(0)
@@ -148,7 +150,7 @@ def sample_rows(robot, frame, idx, count, gaps, slopes, tau, A, b, row_id):
 
 
 @numba.njit(cache=True, nogil=True)
-def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_base):
+def vertex_gaps(robot, frame, vbuf, idx, count, rows, vgaps, tau, id_base):
     """Gaps (m) of terrain vertices outside the primitives they were gathered for, one loop for many.
 
     Primitive kind 0: the chassis box seen from below (the vertex's depth under its bottom face,
@@ -161,14 +163,16 @@ def vertex_gaps(robot, frame, vbuf, idx, count, A, b, vgaps, tau, row_id, id_bas
     Parameters
     ----------
     vbuf : ndarray (K, 4) of (x, y, z, primitive); idx, count : as in `sample_gaps`.
+    rows : tuple (A (M, 3 + ns), b (M,), row_id (M,) int64), the rows written from row 0.
     vgaps : ndarray (K,), receives each evaluated vertex's gap.
-    row_id, id_base : each row written gets the id id_base + its vertex's index.
+    tau : float, metres. id_base : int, each row written gets the id id_base + its vertex's index.
 
     Returns
     -------
     (rows written, the z shift that makes the lowest applicable vertex touch: min gap / (d gap / dz)).
     """
     R, dRr, dRp, T, cq, sq = frame
+    A, b, row_id = rows
     piv, coupling = robot.bogie_pivot, robot.coupling
     kinds, proots, centers, halves = robot.prim_kind, robot.prim_root, robot.prim_center, robot.prim_half
     edges, edges_idx = robot.prim_edges, robot.prim_eidx

@@ -148,24 +148,26 @@ def _contacts_and_com(robot, grid, nv, ws, out_flip, vertex_hits):
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_state(robot, grid, x, y, yaw, opts, ws, out_f, out_bogie, out_flip, out_flag, contacts):
+def solve_state(robot, grid, state, opts, ws, out):
     """The stable state of one prescribed (x, y, yaw) and its costs, written into row views.
 
     Parameters
     ----------
     robot : RobotArrays; grid : TerrainGrid
-    x, y, yaw : metres, radians.
+    state : tuple of floats (x, y, yaw), metres, radians.
     opts : ndarray (7,): O's weights (roll, pitch, yaw), flipper tolerance (< 0: the paper's plain
         increments, else exact contact), cap on the support solve's steps, roll (rad) added to the
         start (`AssessOptions.overlay_roll`), Coulomb coefficient of the contacts.
     ws : Workspace.
-    out_f : (N_FLOAT,), out_bogie : (nb,), out_flip : (nf,), out_flag : (nf,) int8 (1 contact,
-        2 at limit), contacts : (K, 3) buffer (K = 0: keep none).
+    out : tuple of row views (out_f (N_FLOAT,), out_bogie (nb,), out_flip (nf,), out_flag (nf,)
+        int8 (1 contact, 2 at limit), contacts (K, 3) buffer (K = 0: keep none)).
 
     Returns
     -------
     (status, support-solve steps, contacts written, contacts found)
     """
+    x, y, yaw = state
+    out_f, out_bogie, out_flip, out_flag, contacts = out
     for a in range(out_f.shape[0]):
         out_f[a] = math.nan
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
@@ -250,8 +252,8 @@ def solve_rows(robot, grid, states, opts, vertex_capacity, lo, hi, out):
     out_f, out_bogie, out_flip, out_flag, contacts, n_contacts, status, steps = out
     ws = new_workspace(robot, vertex_capacity)
     for i in range(lo, hi):
-        s, it, kept, found = solve_state(robot, grid, states[i, 0], states[i, 1], states[i, 2], opts, ws,
-                                         out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i])
+        s, it, kept, found = solve_state(robot, grid, (states[i, 0], states[i, 1], states[i, 2]), opts, ws,
+                                         (out_f[i], out_bogie[i], out_flip[i], out_flag[i], contacts[i]))
         status[i] = s
         steps[i] = it
         n_contacts[i, 0] = kept

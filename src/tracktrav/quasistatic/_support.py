@@ -67,7 +67,7 @@ def _evaluate(robot, grid, ws, frame, nv, near_samples, near_vertices):
     count = ws.n_near[0] if near_samples else np.int64(-1)
     low = sample_gaps(robot, grid, frame, ws.near, count, ws.gaps, ws.slopes)
     count = ws.n_near[1] if near_vertices else np.int64(-1)
-    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, count, ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
+    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, count, (ws.A, ws.b, ws.row_id), ws.vgaps, 0.0,
                             np.int64(0))
     return min(low, vshift)
 
@@ -117,6 +117,104 @@ def _step_size(scale, rho_b, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
+def _lower_start(robot, grid, x, y, yaw, ws, theta):
+    """Once per state, the start of `support_solve`: theta lowered until its lowest sample or vertex
+    touches, the terrain vertices gathered (into ws.vbuf) and the first near lists, whose
+    reference pose ws.theta_ref is that start.
+
+    Returns
+    -------
+    (nv, U, weight): the vertices gathered (-1 when a sample is off the known terrain), the
+    potential at the start (J, its gradient in ws.grad) and the robot's weight (N).
+    """
+    n_pts = robot.pts.shape[0]
+    frame = (ws.R, ws.dRr, ws.dRp, ws.T, ws.cq, ws.sq)
+    weight = 0.0
+    for j in range(robot.mass.shape[0]):
+        weight += robot.mass[j] * GRAVITY
+    theta[0] = 0.0
+    set_frame(theta, x, y, yaw, robot.coupling, frame)
+    shift = _evaluate(robot, grid, ws, frame, np.int64(0), np.bool_(False), np.bool_(False))
+    if shift != shift:
+        return np.int64(-1), 0.0, weight
+    theta[0] -= shift
+    ws.T[2] = theta[0]
+    for i in range(n_pts):
+        ws.gaps[i] -= shift
+    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
+    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), (ws.A, ws.b, ws.row_id), ws.vgaps,
+                            0.0, np.int64(0))
+    shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
+    theta[0] -= shift
+    _collect_near(n_pts, ws, nv, shift)
+    _lower_near(ws, shift)
+    for a in range(theta.shape[0]):
+        ws.theta_ref[a] = theta[a]
+    set_frame(theta, x, y, yaw, robot.coupling, frame)
+    U = potential(robot, theta, ws.R, ws.dRr, ws.dRp, ws.cq, ws.sq, ws.grad, ws.pb)
+    return np.int64(nv), U, weight
+
+
+# The per-step stages below take plain arrays and scalars, not the workspace or the robot: numba
+# passes a named tuple by value, reference-counting each of its arrays at every call (~0.5 us),
+# and these run at every QP step.
+
+@numba.njit(cache=True, nogil=True)
+def _bogie_limit_rows(theta, s_lo, s_hi, A, b, row_id, m, id_base):
+    """Rows m.. of A x >= b for the bogie limits s_lo <= s <= s_hi at theta, two per bogie variable
+    k (ids id_base + 2 k, id_base + 2 k + 1); ``s_lo``, ``s_hi`` (ns,) radians. Returns the row
+    count after them."""
+    n = theta.shape[0]
+    for k in range(n - 3):
+        for sign in (1.0, -1.0):
+            for a in range(n):
+                A[m, a] = 0.0
+            A[m, 3 + k] = sign
+            b[m] = s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - s_hi[k]
+            row_id[m] = id_base + 2 * k + (0 if sign > 0 else 1)
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, nogil=True)
+def _warm_rows(row_id, m, prev_ids, n_prev, warm):
+    """The warm start: the rows among 0..m-1 (ids ``row_id``) of the constraints active in the last
+    QP (ids ``prev_ids[:n_prev]``), into ``warm`` in row order; returns their count."""
+    n_warm = np.int64(0)
+    for t in range(m):
+        rid = row_id[t]
+        for u in range(n_prev):
+            if prev_ids[u] == rid:
+                warm[n_warm] = t
+                n_warm += 1
+                break
+    return n_warm
+
+
+@numba.njit(cache=True, nogil=True)
+def _proximal_weights(hq, mu, scale, rho_b):
+    """The QP's Hessian diagonal ``hq`` (3 + ns,): the proximal term mu |dtheta|^2 with the angles
+    scaled by their lever arms (``scale`` for roll and pitch, ``rho_b`` for the bogies, metres)."""
+    hq[0] = mu
+    hq[1] = hq[2] = mu * scale ** 2
+    for k in range(hq.shape[0] - 3):
+        hq[3 + k] = mu * rho_b ** 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _same_support(row_id, active, k_act, prev_ids, n_prev, n_warm):
+    """Whether the QP's ``k_act`` active rows (``active``, ids ``row_id``) are the last step's
+    support (ids ``prev_ids[:n_prev]``, every one warm-started); then records their ids in
+    ``prev_ids``."""
+    same = k_act == n_prev and n_warm == k_act
+    for u in range(k_act):
+        same = same and row_id[active[u]] == prev_ids[u]
+    for u in range(k_act):
+        prev_ids[u] = row_id[active[u]]
+    return same
+
+
+@numba.njit(cache=True, nogil=True)
 def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     """Rest pose theta = (z, roll, pitch, s...) of the module docstring, solved in place.
 
@@ -142,33 +240,13 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
     coupling = robot.coupling
     frame = (ws.R, ws.dRr, ws.dRp, ws.T, ws.cq, ws.sq)
     ws.n_support[0] = 0
-    weight = 0.0
-    for j in range(robot.mass.shape[0]):
-        weight += robot.mass[j] * GRAVITY
-    theta[0] = 0.0
-    set_frame(theta, x, y, yaw, coupling, frame)
-    shift = _evaluate(robot, grid, ws, frame, np.int64(0), np.bool_(False), np.bool_(False))
-    if shift != shift:
+    nv, U, weight = _lower_start(robot, grid, x, y, yaw, ws, theta)
+    if nv < 0:
         return LEFT_TERRAIN, 0, 0
-    theta[0] -= shift
-    ws.T[2] = theta[0]
-    for i in range(n_pts):
-        ws.gaps[i] -= shift
-    nv = gather_vertices(robot, grid, ws.R, ws.T, robot.pose_radius, ws.vbuf)
-    _, vshift = vertex_gaps(robot, frame, ws.vbuf[:nv], ws.vnear, np.int64(-1), ws.A, ws.b, ws.vgaps, 0.0, ws.row_id,
-                            np.int64(0))
-    shift = min(0.0, vshift)  # a vertex under the chassis or a track may still be inside it
-    theta[0] -= shift
-    _collect_near(n_pts, ws, nv, shift)
-    _lower_near(ws, shift)
     ref = ws.theta_ref
-    for a in range(n):
-        ref[a] = theta[a]
-    set_frame(theta, x, y, yaw, coupling, frame)
-    U = potential(robot, theta, ws.R, ws.dRr, ws.dRp, ws.cq, ws.sq, ws.grad, ws.pb)
     mu = weight / MU_START_STEP
     n_prev = np.int64(0)
-    hq, trial, dx = ws.hq, ws.trial, ws.dx
+    trial, dx = ws.trial, ws.dx
     A, b = ws.A, ws.b
     fresh = True  # the near samples' gaps and slopes in ws are those of theta
     for it in range(max_iter):
@@ -177,38 +255,15 @@ def support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta):
         row_id = ws.row_id
         if not fresh:
             sample_gaps(robot, grid, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes)
-        n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, A, b, row_id)
-        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], A[n_s:], b[n_s:], ws.vgaps, ROW_DISTANCE,
-                             row_id[n_s:], n_pts)
-        m = n_s + n_v
-        for k in range(ns):
-            for sign in (1.0, -1.0):
-                for a in range(n):
-                    A[m, a] = 0.0
-                A[m, 3 + k] = sign
-                b[m] = robot.s_lo[k] - theta[3 + k] if sign > 0 else theta[3 + k] - robot.s_hi[k]
-                row_id[m] = n_pts + nv + 2 * k + (0 if sign > 0 else 1)
-                m += 1
-        # warm start: the rows of the constraints active in the last QP
-        n_warm = np.int64(0)
-        for t in range(m):
-            rid = row_id[t]
-            for u in range(n_prev):
-                if ws.prev_ids[u] == rid:
-                    ws.warm[n_warm] = t
-                    n_warm += 1
-                    break
-        hq[0] = mu
-        hq[1] = hq[2] = mu * robot.scale ** 2
-        for k in range(ns):
-            hq[3 + k] = mu * robot.rho_b ** 2
-        status, k_act, _ = solve_qp(hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
-        same_support = k_act == n_prev and n_warm == k_act
-        for u in range(k_act):
-            same_support = same_support and row_id[ws.active[u]] == ws.prev_ids[u]
+        n_s = sample_rows(robot, frame, ws.near, ws.n_near[0], ws.gaps, ws.slopes, ROW_DISTANCE, (A, b, row_id))
+        n_v, _ = vertex_gaps(robot, frame, ws.vbuf, ws.vnear, ws.n_near[1], (A[n_s:], b[n_s:], row_id[n_s:]),
+                             ws.vgaps, ROW_DISTANCE, n_pts)
+        m = _bogie_limit_rows(theta, robot.s_lo, robot.s_hi, A, b, row_id, n_s + n_v, n_pts + nv)
+        n_warm = _warm_rows(row_id, m, ws.prev_ids, n_prev, ws.warm)  # the rows active in the last QP
+        _proximal_weights(ws.hq, mu, robot.scale, robot.rho_b)
+        status, k_act, _ = solve_qp(ws.hq, ws.grad, A, b, m, dx, ws.active, ws.lam, ws.warm, n_warm)
+        same_support = _same_support(row_id, ws.active, k_act, ws.prev_ids, n_prev, n_warm)
         n_prev = k_act
-        for u in range(k_act):
-            ws.prev_ids[u] = row_id[ws.active[u]]
         ws.n_support[0] = k_act  # the support of the last step, for the equilibrium stage
         if status != 0:
             mu *= 4.0

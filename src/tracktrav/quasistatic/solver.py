@@ -260,8 +260,8 @@ def rest_pose(terrain: Terrain, robot: RobotModel, x: float, y: float, yaw: floa
             compiled, K.new_workspace(compiled.arrays, _vertex_capacity(compiled, terrain.resolution)),
             (np.empty(K.N_FLOAT), np.empty(nb), np.empty(nf), np.empty(nf, np.int8), np.empty((0, 3))))
     _, ws, (out_f, bogies, flippers, flags, contacts) = hit
-    code, _, _, _ = K.solve_state(compiled.arrays, grid_of(terrain), float(x), float(y), float(yaw),
-                                  _kernel_options(robot, options), ws, out_f, bogies, flippers, flags, contacts)
+    code, _, _, _ = K.solve_state(compiled.arrays, grid_of(terrain), (float(x), float(y), float(yaw)),
+                                  _kernel_options(robot, options), ws, (out_f, bogies, flippers, flags, contacts))
     if code not in POSED:
         return STATUS_OF_CODE[code], math.nan, math.nan, math.nan, np.full(len(bogies), math.nan)
     return (STATUS_OF_CODE[code], float(out_f[K.Z]), float(out_f[K.ROLL]), float(out_f[K.PITCH]),
