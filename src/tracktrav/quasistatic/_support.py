@@ -116,13 +116,7 @@ def _step_size(scale, rho_b, a, b):
     return math.sqrt(s)
 
 
-# The stages of `support_solve` are inlined into it (numba's inline="always"): each has one caller,
-# and a call reference-counts every array it is passed (a named tuple's: all of them, ~0.5 us);
-# inlined, the support solve runs as fast as in one piece (docs/quasistatic.md, the speed levers)
-# and compiles no slower. The per-step ones take plain arrays and scalars, so that each names what
-# it reads and writes.
-
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _lower_start(robot, grid, x, y, yaw, ws, theta):
     """Once per state, the start of `support_solve`: theta lowered until its lowest sample or vertex
     touches, the terrain vertices gathered (into ws.vbuf) and the first near lists, whose
@@ -161,7 +155,12 @@ def _lower_start(robot, grid, x, y, yaw, ws, theta):
     return np.int64(nv), U, weight
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+# The per-step stages below take plain arrays and scalars, not the workspace or the robot: a call
+# reference-counts every array it is passed (a named tuple's: all of them, ~0.5 us), and these run
+# at every QP step. (inline="always" on them and on `_lower_start` gave no gain beyond noise:
+# docs/quasistatic.md, the speed levers.)
+
+@numba.njit(cache=True, nogil=True)
 def _bogie_limit_rows(theta, s_lo, s_hi, A, b, row_id, m, id_base):
     """Rows m.. of A x >= b for the bogie limits s_lo <= s <= s_hi at theta, two per bogie variable
     k (ids id_base + 2 k, id_base + 2 k + 1); ``s_lo``, ``s_hi`` (ns,) radians. Returns the row
@@ -178,7 +177,7 @@ def _bogie_limit_rows(theta, s_lo, s_hi, A, b, row_id, m, id_base):
     return m
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _warm_rows(row_id, m, prev_ids, n_prev, warm):
     """The warm start: the rows among 0..m-1 (ids ``row_id``) of the constraints active in the last
     QP (ids ``prev_ids[:n_prev]``), into ``warm`` in row order; returns their count."""
@@ -193,7 +192,7 @@ def _warm_rows(row_id, m, prev_ids, n_prev, warm):
     return n_warm
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _proximal_weights(hq, mu, scale, rho_b):
     """The QP's Hessian diagonal ``hq`` (3 + ns,): the proximal term mu |dtheta|^2 with the angles
     scaled by their lever arms (``scale`` for roll and pitch, ``rho_b`` for the bogies, metres)."""
@@ -203,7 +202,7 @@ def _proximal_weights(hq, mu, scale, rho_b):
         hq[3 + k] = mu * rho_b ** 2
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _same_support(row_id, active, k_act, prev_ids, n_prev, n_warm):
     """Whether the QP's ``k_act`` active rows (``active``, ids ``row_id``) are the last step's
     support (ids ``prev_ids[:n_prev]``, every one warm-started); then records their ids in
