@@ -8,10 +8,13 @@ where neither test sees it: up to 7.4 mm deep on the NIST stepfield's one-cell c
 
 Along a segment the surface is linear between the segment's crossings of the triangles' edges, so
 the deepest point of a hull edge under the surface is at one of its samples or at such a crossing
-(`tracktrav.geometry.flippers.segment_gap`, exact). A crossing deeper than `PENETRATION_TOL`
-becomes a terrain point of the flipper's hull primitive: the surface's point above it, on the
-terrain edge. The solve is then run again with those points among its gathered vertices, which it
-keeps outside the hull like any other (`_kernel.solve_state`, at most `MAX_ROUNDS` times).
+(`tracktrav.geometry.flippers.segment_gap`, exact). A hull edge more than `PENETRATION_TOL` below
+the surface names the terrain edge it crosses there (`hull_crossings`). That terrain edge joins
+the solve's gathered vertices as one vertex of the flipper's hull primitive: its point deepest
+inside the hull, re-chosen at every pose the solve evaluates (`refresh_crossings`; a fixed point
+would let the hull's lateral face slip past it by a roll of microradians while the edge stays
+inside). The solve then keeps it outside the hull like any other vertex, and the state is solved
+again (`_kernel._with_crossings`, at most `MAX_ROUNDS` times).
 
 Only a flipper that Algorithm 2 finds in contact at its start angle can dip below the surface: a
 hull that is `GRAZE` or more above the surface everywhere does not, so the test costs nothing on
