@@ -8,6 +8,8 @@ sampling: a single state is a batch of one, so a batch row equals the single ans
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -139,9 +141,35 @@ def _solve_parallel(arrays, grid, states, opts, cap, out) -> None:
         for lo, hi in tasks:
             K.solve_rows(arrays, grid, states, opts, cap, lo, hi, out)
         return
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        for done in [pool.submit(K.solve_rows, arrays, grid, states, opts, cap, lo, hi, out) for lo, hi in tasks]:
-            done.result()
+    pool = _thread_pool(threads)
+    for done in [pool.submit(K.solve_rows, arrays, grid, states, opts, cap, lo, hi, out) for lo, hi in tasks]:
+        done.result()
+
+
+#: the batch's threads, kept between batches (`_thread_pool`)
+_POOL: dict = {}
+_POOL_LOCK = threading.Lock()
+
+
+def _thread_pool(threads: int) -> ThreadPoolExecutor:
+    """A thread pool of ``threads`` workers, made once and kept: the planner and the ROS 2 node solve
+    many small batches (about 20 states), and starting two threads per batch cost 0.8 ms, about
+    as much as the solve. A forked child makes its own (its parent's threads are not in it)."""
+    with _POOL_LOCK:
+        pool = _POOL.get(threads)
+        if pool is None:
+            pool = _POOL[threads] = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="tracktrav-qs")
+        return pool
+
+
+def _forget_pool() -> None:
+    """In a forked child: its parent's pool threads are not there, and the lock may be held."""
+    global _POOL_LOCK
+    _POOL.clear()
+    _POOL_LOCK = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 def stable_states(terrain: Terrain, robot: RobotModel, states, options: AssessOptions | None = None, *,
