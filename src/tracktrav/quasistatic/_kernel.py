@@ -26,7 +26,7 @@ from ..costs.stability import angle_stability_kernel
 from ..costs.surface_distance import directed_hausdorff_surface
 from ..geometry.flippers import CONTACT, first_contact, flipper_frame
 from ..terrain.surface import FOOTPRINT_OK, FOOTPRINT_UNKNOWN, footprint_code, grid_height
-from ._equilibrium import equilibrium, new_lp
+from ._equilibrium import EQ_GAP, equilibrium, new_lp
 from ._crossings import CROSSINGS_PER_FLIPPER, MAX_ROUNDS, hull_crossings
 from ._kinematics import to_base
 from ._start import start_pose
@@ -205,6 +205,18 @@ def _with_crossings(robot, grid, state, opts, ws, theta, flippers, solved):
                                                                   CONTACT_GAP)
         if lift != lift:
             return status, iters, nv, lift, -1
+        if lift > EQ_GAP:
+            # lifting the pose clear of a crossing took it off every other contact (a crossing
+            # against a steep face of the hull needs a long lift): keep the solve without crossings
+            ws.n_near[2] = 0
+            start_pose(robot, grid, x, y, yaw, opts[OPT_ROLL0], theta)
+            status, more, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+            iters += more
+            lift = math.nan if status == LEFT_TERRAIN else lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta,
+                                                                      CONTACT_GAP)
+            touching = -1 if lift != lift else _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip,
+                                                           out_flag)
+            break
         touching = _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip, out_flag)
         if touching <= 0:
             break
