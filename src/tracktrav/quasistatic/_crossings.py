@@ -30,6 +30,7 @@ import numpy as np
 
 from ..geometry.flippers import GRAZE, segment_gap
 from ..terrain.surface import grid_height
+from ._gaps import primitive_gap
 from ._kinematics import sample_in_base
 
 #: a flipper hull may sink this far (m) into the surface at its start angle: the grazing rule's distance.
@@ -175,23 +176,14 @@ def _deepest_on_segment(robot, ws, q, v):
         return math.inf, 0.0
     for _ in range(60):  # the bracket shrinks by 2/3 each time: 60 steps reach 1e-10 of it
         m1, m2 = t_lo + (t_hi - t_lo) / 3.0, t_hi - (t_hi - t_lo) / 3.0
-        g1 = _profile_gap(edges, e_lo, e_hi, p0 + m1 * d0, p2 + m1 * d2)
-        g2 = _profile_gap(edges, e_lo, e_hi, p0 + m2 * d0, p2 + m2 * d2)
+        g1 = primitive_gap(2, centre, half, edges, e_lo, e_hi, p0 + m1 * d0, p2 + m1 * d2)[0]
+        g2 = primitive_gap(2, centre, half, edges, e_lo, e_hi, p0 + m2 * d0, p2 + m2 * d2)[0]
         if g1 <= g2:
             t_hi = m2
         else:
             t_lo = m1
     t = 0.5 * (t_lo + t_hi)
-    return _profile_gap(edges, e_lo, e_hi, p0 + t * d0, p2 + t * d2), t
-
-
-@numba.njit(cache=True, nogil=True)
-def _profile_gap(edges, e_lo, e_hi, u0, u2):
-    """The largest half-plane distance (m) of (u0, u2) outside a flipper profile's edges."""
-    gap = -math.inf
-    for e in range(e_lo, e_hi):
-        gap = max(gap, edges[e, 0] * u0 + edges[e, 1] * u2 - edges[e, 2])
-    return gap
+    return primitive_gap(2, centre, half, edges, e_lo, e_hi, p0 + t * d0, p2 + t * d2)[0], t
 
 
 @numba.njit(cache=True, nogil=True)

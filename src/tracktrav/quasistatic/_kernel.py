@@ -182,6 +182,18 @@ def _articulate(robot, grid, slope, flip_tol, ws, out_flip, out_flag):
 
 
 @numba.njit(cache=True, nogil=True)
+def _settle(robot, grid, state, max_iter, ws, theta):
+    """The support solve from ``theta`` and `lift_out`, for `_with_crossings`'s solves again
+    (`solve_state` writes the first inline). ``state`` = (x, y, yaw, slope). Returns (status,
+    steps, vertices, lift m; NaN when a sample left the known terrain)."""
+    x, y, yaw, slope = state
+    status, steps, nv = support_solve(robot, grid, x, y, yaw, slope, max_iter, ws, theta)
+    if status == LEFT_TERRAIN:
+        return status, steps, nv, math.nan
+    return status, steps, nv, lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta, CONTACT_GAP)
+
+
+@numba.njit(cache=True, nogil=True)
 def _with_crossings(robot, grid, state, opts, ws, theta, flippers, solved):
     """The rounds of `_crossings`: while a flipper in contact at its start angle (``out_flip`` at
     the start, flag CONTACT) has a hull edge below the surface, the support solve and Algorithm 2
@@ -199,10 +211,8 @@ def _with_crossings(robot, grid, state, opts, ws, theta, flippers, solved):
                 added += hull_crossings(robot, grid, ws, k, slope)
         if added == 0:
             break
-        status, more, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+        status, more, nv, lift = _settle(robot, grid, state, int(opts[OPT_MAX_ITER]), ws, theta)
         iters += more
-        lift = math.nan if status == LEFT_TERRAIN else lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta,
-                                                                  CONTACT_GAP)
         if lift != lift:
             return status, iters, nv, lift, -1
         if lift > EQ_GAP:
@@ -210,10 +220,8 @@ def _with_crossings(robot, grid, state, opts, ws, theta, flippers, solved):
             # against a steep face of the hull needs a long lift): keep the solve without crossings
             ws.n_near[2] = 0
             start_pose(robot, grid, x, y, yaw, opts[OPT_ROLL0], theta)
-            status, more, nv = support_solve(robot, grid, x, y, yaw, slope, int(opts[OPT_MAX_ITER]), ws, theta)
+            status, more, nv, lift = _settle(robot, grid, state, int(opts[OPT_MAX_ITER]), ws, theta)
             iters += more
-            lift = math.nan if status == LEFT_TERRAIN else lift_out(robot, grid, x, y, yaw, slope, nv, ws, theta,
-                                                                      CONTACT_GAP)
             touching = -1 if lift != lift else _articulate(robot, grid, slope, opts[OPT_FLIP_TOL], ws, out_flip,
                                                            out_flag)
             break
